@@ -66,6 +66,11 @@ pub struct McuBus<E: External> {
     pub(crate) now: u64,
     /// The run loop's inner loop leaves when `now >= stop`.
     pub(crate) stop: u64,
+    /// CCR.I was set when the current run began (it stays so: the CPU's run
+    /// ends at every CCR write), so no maskable request can be taken
+    /// before the run ends. Set by the run loop before each run.
+    #[serde(skip)]
+    pub(crate) masked: bool,
     /// Cached deadlines of the modules.
     pub(crate) sched: Scheduler,
     /// PC of the instruction being executed, for event reports.
@@ -104,6 +109,7 @@ impl<E: External> McuBus<E> {
         let mut b = McuBus {
             now: 0,
             stop: 0,
+            masked: false,
             sched: Scheduler::new(),
             pc: 0,
             rom: *rom,
@@ -420,17 +426,27 @@ impl<E: External> McuBus<E> {
     }
 
     /// Register-field byte write at `now` (the caller charges the states).
+    ///
+    /// A module's write is settled in place ([`McuBus::settle_write`]); the
+    /// system registers and any signal (NMI, reset, IRQ pins) end the run.
     fn reg_write(&mut self, addr: u16, v: u8) {
-        self.sched.dirty = true;
-        self.sched.touch(Peripherals::owner(addr));
-        self.stop = 0;
+        let owner = Peripherals::owner(addr);
+        self.sched.touch(owner);
         let now = self.now;
         let mut io = Io::new(now, &mut self.ext);
         if self.dev.write(addr, v, &mut io) {
             let (nmi, reset, pins) = (io.nmi, io.chip_reset, io.irq_pins);
-            self.signals(nmi, reset, pins);
+            if nmi || reset.is_some() || pins {
+                self.sched.dirty = true;
+                self.stop = 0;
+                self.signals(nmi, reset, pins);
+            } else {
+                self.settle_write();
+            }
             return;
         }
+        self.sched.dirty = true;
+        self.stop = 0;
         match addr {
             regs::MDCR => log::debug!("write {v:#04x} to read-only {addr:#06x} ignored"),
             regs::WSCR => {
@@ -459,6 +475,28 @@ impl<E: External> McuBus<E> {
             _ if Intc::owns(addr) => self.intc.write(addr, v),
             _ => self.unmapped(addr, true),
         }
+    }
+
+    /// After a module's register write, without ending the CPU's run when
+    /// nothing requires it: the written (stale) modules' next events and
+    /// requests are asked again now, the run's `stop` comes down to the new
+    /// deadline and to the board's next input (a write may send a frame the
+    /// board hears), and a changed request set ends the run unless CCR.I
+    /// masks every request until the run ends anyway ([`McuBus::masked`]);
+    /// `dirty` then makes the run loop choose the pending vector again.
+    /// The run loop sees every boundary it would see had the write ended
+    /// the run (docs/mcu.md, "Register writes").
+    fn settle_write(&mut self) {
+        let changed = self.sched.refresh_now::<E>(&self.dev);
+        if changed {
+            self.sched.dirty = true;
+            if !self.masked {
+                self.stop = 0;
+                return;
+            }
+        }
+        let next = self.sched.deadline.min(self.ext.next_input());
+        self.stop = self.stop.min(next);
     }
 
     /// Register value without side effects (as of the modules' last sync).

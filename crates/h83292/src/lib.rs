@@ -313,6 +313,7 @@ impl<E: External> Mcu<E> {
             // every CCR write (LDC/ANDC/ORC/XORC/RTE), the only way I clears,
             // so the CPU may run to the target. Right after such a write
             // (`interrupts_blocked`) exactly one instruction runs.
+            self.bus.masked = self.cpu.ccr & ccr::I != 0;
             self.bus.stop = if self.bus.intc.pending.is_some() && self.cpu.interrupts_blocked() {
                 0
             } else {

@@ -56,6 +56,17 @@ impl Scheduler {
         }
     }
 
+    /// Ask the stale modules again now (after a register write) and set the
+    /// deadline from the result; returns whether their requests changed.
+    /// Modules due at or before the new deadline are still caught up by the
+    /// next [`Scheduler::service`].
+    pub fn refresh_now<E: External>(&mut self, dev: &Peripherals) -> bool {
+        let before = self.requests;
+        self.refresh::<E>(dev);
+        self.deadline = self.earliest();
+        self.requests != before
+    }
+
     #[inline(always)]
     fn earliest(&self) -> u64 {
         self.next.iter().fold(u64::MAX, |a, &b| a.min(b))
