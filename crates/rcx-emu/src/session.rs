@@ -346,11 +346,10 @@ impl<'a> Session<'a> {
                 self.step_left -= n;
                 self.runner
                     .step_by(brick, self.transport.as_mut(), n, false)
-            } else if let Some(n) = to_save.filter(|&n| n < self.slice) {
-                // The slice ends at the save's state exactly.
-                self.runner.step_by(brick, self.transport.as_mut(), n, true)
             } else {
-                self.runner.step(brick, self.transport.as_mut())
+                // A slice ends at a save's state exactly.
+                self.runner
+                    .step_within(brick, self.transport.as_mut(), to_save.unwrap_or(u64::MAX))
             }
             .map_err(|e| Failure::new(format!("the IR link failed: {e}")))?;
             match step {

@@ -8,7 +8,8 @@
 //! [`Brick`] (tests, tools). Each step either runs one slice or waits at most
 //! [`MAX_SLEEP`] of wall time ([`QUIET_SLEEP`] while no host byte and no
 //! brick frame came for [`QUIET_STATES`]), so a caller polls its stop flag
-//! at least that often at any speed.
+//! at least that often at any speed. Waits go through
+//! [`Transport::wait_input`], which a pty ends as soon as a tool writes.
 
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -42,9 +43,16 @@ pub const MAX_SLEEP: Duration = Duration::from_millis(2);
 pub const QUIET_SLEEP: Duration = Duration::from_millis(10);
 /// The link is quiet when no host byte was read and the brick sent no
 /// frame for this many states (250 ms): then waits may be [`QUIET_SLEEP`]
-/// long. The first host byte after a quiet stretch is read at most that late;
+/// long. The first host byte after a quiet stretch is read at most that late
+/// (at once from a transport that wakes on input, [`Transport::wait_input`]);
 /// from then on every slice is paced again.
 pub const QUIET_STATES: u64 = STATES_PER_SECOND / 4;
+/// Longest slice while the link is quiet: 10 ms of emulated time. The
+/// catch-up after a quiet wait is one slice of up to this instead of ten
+/// 1 ms slices (the brick runs the same states either way: nothing is
+/// queued for it, and whatever it sends is due to the host in the same
+/// wall-clock instant).
+pub const QUIET_SLICE_STATES: u64 = STATES_PER_SECOND / 100;
 /// At `--speed max`, poll the transport at most this often (wall time).
 const MAX_SPEED_POLL: Duration = Duration::from_micros(500);
 /// How far a brick may run past the state it was asked to run to (the
@@ -140,6 +148,16 @@ impl Pacer {
         }
     }
 
+    /// The state wall time × speed allows now (`None` at `max`).
+    fn allowed(&self) -> Option<u64> {
+        let rate = self.rate()?;
+        // `as u64` saturates: no overflow however long the run or fast the speed.
+        Some(
+            self.base_state
+                .saturating_add((self.base_wall.elapsed().as_secs_f64() * rate) as u64),
+        )
+    }
+
     /// How long to wait before the brick, now at `now`, may run to `target`:
     /// `None` when it may run now; otherwise a wait of at most [`MAX_SLEEP`].
     pub fn wait_before(&mut self, now: u64, target: u64) -> Option<Duration> {
@@ -149,10 +167,7 @@ impl Pacer {
     /// [`Pacer::wait_before`] with a longest wait of `cap`.
     fn wait_capped(&mut self, now: u64, target: u64, cap: Duration) -> Option<Duration> {
         let rate = self.rate()?;
-        // `as u64` saturates: no overflow however long the run or fast the speed.
-        let allowed = self
-            .base_state
-            .saturating_add((self.base_wall.elapsed().as_secs_f64() * rate) as u64);
+        let allowed = self.allowed()?;
         if allowed >= target {
             if allowed - target > MAX_LAG_STATES {
                 // Too slow to keep up: rebase instead of sprinting forever.
@@ -166,7 +181,8 @@ impl Pacer {
 
     /// While the brick, now at `now`, may not run to `target`: how long to
     /// wait so that it may then run `batch` of wall time × speed past `now`
-    /// in back-to-back slices (at most `batch`); `None` when it may run now.
+    /// (in one catch-up slice of at most [`QUIET_SLICE_STATES`]); at most
+    /// `batch`; `None` when it may run now.
     fn wait_batched(&mut self, now: u64, target: u64, batch: Duration) -> Option<Duration> {
         self.wait_before(now, target)?;
         let ahead = self.rate().map_or(0, |r| (batch.as_secs_f64() * r) as u64);
@@ -323,7 +339,19 @@ impl Runner {
         brick: &mut dyn Brick,
         transport: &mut dyn Transport,
     ) -> Result<Step, LinkError> {
-        self.step_by(brick, transport, self.slice, true)
+        self.step_within(brick, transport, u64::MAX)
+    }
+
+    /// [`Runner::step`], running at most `limit` states (a save point ahead):
+    /// one slice, or while the link is quiet one catch-up slice of up to
+    /// [`QUIET_SLICE_STATES`].
+    pub fn step_within(
+        &mut self,
+        brick: &mut dyn Brick,
+        transport: &mut dyn Transport,
+        limit: u64,
+    ) -> Result<Step, LinkError> {
+        self.step_inner(brick, transport, self.slice.min(limit), true, limit)
     }
 
     /// One slice of at most `slice` states; `paced` = false runs it now
@@ -334,6 +362,19 @@ impl Runner {
         transport: &mut dyn Transport,
         slice: u64,
         paced: bool,
+    ) -> Result<Step, LinkError> {
+        self.step_inner(brick, transport, slice, paced, slice)
+    }
+
+    /// One slice of `slice` states, which while the link is quiet may grow
+    /// to what wall time allows, up to [`QUIET_SLICE_STATES`] and `limit`.
+    fn step_inner(
+        &mut self,
+        brick: &mut dyn Brick,
+        transport: &mut dyn Transport,
+        slice: u64,
+        paced: bool,
+        limit: u64,
     ) -> Result<Step, LinkError> {
         let now = brick.now();
         if self.until.is_some_and(|u| now >= u) {
@@ -374,7 +415,7 @@ impl Runner {
                     .wait_before(now, target)
                     .unwrap_or(Duration::ZERO);
             }
-            std::thread::sleep(wait);
+            transport.wait_input(wait);
             return Ok(Step::Waited);
         }
         let poll_due = match (self.pacer.speed(), self.last_poll) {
@@ -386,6 +427,17 @@ impl Runner {
         if poll_due {
             self.poll(brick, transport)?;
             self.last_poll = Some(Instant::now());
+        }
+        if quiet && self.quiet(now) {
+            // Still nothing from the host: catch up in one slice, as far as
+            // wall time allows (never ahead of it).
+            let mut end = now.saturating_add(slice.max(QUIET_SLICE_STATES).min(limit));
+            if let Some(u) = self.until {
+                end = end.min(u);
+            }
+            if let Some(allowed) = self.pacer.allowed() {
+                target = target.max(allowed.min(end));
+            }
         }
         // In a timed room, bytes due before the brick can have overshot
         // the target are known (the peers allow `target + OVERSHOOT_STATES`):

@@ -50,6 +50,44 @@ fn a_quiet_link_wakes_up_less_often() {
     assert!(waits < 150, "{waits} waits in 500 ms of a quiet link");
 }
 
+/// A quiet link catches up in single slices of at most QUIET_SLICE_STATES
+/// (one per wake-up, not ten 1 ms slices), and `step_within` never runs past
+/// its limit (a save point).
+#[test]
+fn a_quiet_link_catches_up_in_one_slice_within_the_limit() {
+    use rcx_link::session::{DEFAULT_SLICE_STATES, QUIET_SLICE_STATES, QUIET_STATES};
+    let mut brick = FakeBrick::new();
+    let opts = RunOptions {
+        speed: Speed::Times(1.0),
+        ..RunOptions::default()
+    };
+    let mut runner = Runner::new(opts, 0, &NoTransport);
+    while brick.now() < QUIET_STATES {
+        runner.step(&mut brick, &mut NoTransport).expect("step");
+    }
+    let (mut ran, mut longest) = (0, 0);
+    while ran < 10 {
+        let before = brick.now();
+        if runner.step(&mut brick, &mut NoTransport).expect("step") == Step::Ran {
+            ran += 1;
+            longest = longest.max(brick.now() - before);
+            assert!(brick.now() - before <= QUIET_SLICE_STATES);
+        }
+    }
+    assert!(
+        longest > DEFAULT_SLICE_STATES,
+        "quiet slices longer than 1 ms: {longest}"
+    );
+    let limit = DEFAULT_SLICE_STATES / 2 + 1;
+    for _ in 0..20 {
+        let before = brick.now();
+        runner
+            .step_within(&mut brick, &mut NoTransport, limit)
+            .expect("step");
+        assert!(brick.now() - before <= limit, "past the save point");
+    }
+}
+
 #[test]
 fn emulated_time_never_runs_ahead_of_wall_time() {
     let mut brick = FakeBrick::new();

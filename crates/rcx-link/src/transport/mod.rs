@@ -66,6 +66,13 @@ pub trait Transport {
     fn departed(&mut self) -> Vec<u32> {
         Vec::new()
     }
+    /// Wait `timeout` of wall time for the pacing; a transport that can
+    /// tell may return as soon as host bytes are there to read (the caller
+    /// then polls at once, and the brick has not moved meanwhile, so the
+    /// bytes get the state they would get after the full wait). Default: sleep.
+    fn wait_input(&mut self, timeout: Duration) {
+        std::thread::sleep(timeout);
+    }
     /// Hand bytes heard on the medium to the host side.
     fn send(&mut self, bytes: &[u8], audience: Audience) -> Result<(), LinkError>;
     /// Hand due deliveries to the host side, each with the state its frame

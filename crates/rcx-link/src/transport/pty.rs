@@ -16,7 +16,9 @@
 //! does).
 
 use std::ffi::CStr;
+use std::io::Write;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd, RawFd};
+use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
@@ -42,6 +44,9 @@ const LINE_MARK: libc::tcflag_t = libc::IGNBRK;
 /// The watcher's check interval while nobody holds the slave, where it
 /// cannot wait for an open ([`OpenNotify`]).
 const WATCH_IDLE: Duration = Duration::from_millis(1);
+/// With inotify, the idle watcher blocks until an open of the slave or its
+/// stop (no timeout: an idle pty costs no wake-up at all).
+const WATCH_FOREVER: libc::c_int = -1;
 /// How long the slave must stay closed before its line is restored. A tool
 /// that closes and reopens at once (firmdl3 between its 2400 and 4800 baud
 /// phases) sets its new line while a restore that started at the close
@@ -75,6 +80,8 @@ pub struct PtyTransport {
 #[derive(Debug)]
 struct Watcher {
     stop: Arc<AtomicBool>,
+    /// Written to on drop: wakes the thread from its blocking waits.
+    wake: UnixStream,
     resets: Arc<AtomicU64>,
     /// Times the last holder closed the slave (seen within a poll of the
     /// close, even when the next tool opens a millisecond later).
@@ -238,12 +245,21 @@ impl Watcher {
         let resets = Arc::new(AtomicU64::new(0));
         let hangups = Arc::new(AtomicU64::new(0));
         let (s, r, h) = (stop.clone(), resets.clone(), hangups.clone());
+        let (wake, woken) =
+            UnixStream::pair().map_err(|e| LinkError::io("the pty watcher's wake-up pair", e))?;
         let thread = std::thread::Builder::new()
             .name("rcx-pty-watch".into())
-            .spawn(move || watch(&master, &path, &pristine, &s, &r, &h))
+            .spawn(move || {
+                let stops = Stops {
+                    flag: &s,
+                    fd: woken.as_raw_fd(),
+                };
+                watch(&master, &path, &pristine, &stops, &r, &h)
+            })
             .map_err(|e| LinkError::io("start the pty watcher", e))?;
         Ok(Watcher {
             stop,
+            wake,
             resets,
             hangups,
             thread: Some(thread),
@@ -254,22 +270,52 @@ impl Watcher {
 impl Drop for Watcher {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
+        // The thread may block in poll without a timeout: wake it (a failed
+        // write means it is gone already).
+        let _ = (&self.wake).write(&[1]);
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
     }
 }
 
-/// Whether nobody holds the slave, waiting up to `timeout_ms` for that.
-fn hung_up(master: RawFd, timeout_ms: libc::c_int) -> bool {
-    let mut pfd = libc::pollfd {
-        fd: master,
-        events: 0,
-        revents: 0,
-    };
-    // SAFETY: one valid pollfd; events 0 still reports POLLHUP.
-    let n = unsafe { libc::poll(&mut pfd, 1, timeout_ms) };
-    n > 0 && pfd.revents & (libc::POLLHUP | libc::POLLERR) != 0
+/// How the watcher is told to stop: the flag, and the read end of a socket
+/// pair that becomes readable when the flag is set.
+struct Stops<'a> {
+    flag: &'a AtomicBool,
+    fd: RawFd,
+}
+
+impl Stops<'_> {
+    fn requested(&self) -> bool {
+        self.flag.load(Ordering::Relaxed)
+    }
+}
+
+/// Whether nobody holds the slave right now.
+fn hung_up(master: RawFd) -> bool {
+    hung_up_within(master, None, 0)
+}
+
+/// Whether nobody holds the slave, waiting up to `timeout_ms` for that
+/// (a stop request ends the wait early).
+fn hung_up_within(master: RawFd, stops: Option<&Stops<'_>>, timeout_ms: libc::c_int) -> bool {
+    let mut pfd = [
+        libc::pollfd {
+            fd: master,
+            events: 0,
+            revents: 0,
+        },
+        libc::pollfd {
+            fd: stops.map_or(-1, |s| s.fd),
+            events: libc::POLLIN,
+            revents: 0,
+        },
+    ];
+    // SAFETY: two valid pollfds (a negative fd is ignored); events 0 still
+    // reports POLLHUP.
+    let n = unsafe { libc::poll(pfd.as_mut_ptr(), 2, timeout_ms) };
+    n > 0 && pfd[0].revents & (libc::POLLHUP | libc::POLLERR) != 0
 }
 
 /// The watcher loop: while a tool holds the slave, mark its line once the
@@ -281,7 +327,7 @@ fn watch(
     master: &OwnedFd,
     path: &Path,
     pristine: &libc::termios,
-    stop: &AtomicBool,
+    stops: &Stops<'_>,
     resets: &AtomicU64,
     hangups: &AtomicU64,
 ) {
@@ -289,8 +335,11 @@ fn watch(
     let opens = OpenNotify::new(path);
     let mut last: Option<libc::termios> = None;
     let mut held = false;
-    while !stop.load(Ordering::Relaxed) {
-        if !hung_up(fd, WATCH_POLL_MS) {
+    while !stops.requested() {
+        if !hung_up_within(fd, Some(stops), WATCH_POLL_MS) {
+            if stops.requested() {
+                break;
+            }
             held = true;
             let Ok(now) = get_termios(fd) else {
                 continue;
@@ -307,11 +356,11 @@ fn watch(
             std::thread::sleep(RESTORE_AFTER);
         }
         // Also catches a tool that came and went between two checks.
-        while !stop.load(Ordering::Relaxed) && hung_up(fd, 0) {
+        while !stops.requested() && hung_up(fd) {
             if restore_line(fd, path, pristine) {
                 resets.fetch_add(1, Ordering::Relaxed);
             }
-            opens.wait();
+            opens.wait(stops);
         }
         // A tool holds the slave now (the restore's own open is closed again
         // by the time the loop checks): its close is the next hang-up, even
@@ -322,9 +371,9 @@ fn watch(
 
 /// Wakes the idle watcher when a process opens the slave: Linux inotify
 /// `IN_OPEN` on the slave's node (an open through the published link counts
-/// too), so an idle pty costs the watcher a wake-up every
-/// [`WATCH_POLL_MS`] instead of every [`WATCH_IDLE`]. Without inotify it
-/// falls back to sleeping [`WATCH_IDLE`].
+/// too), so an idle pty costs the watcher no wake-up until a tool opens it
+/// (or the transport is dropped). Without inotify it falls back to
+/// checking every [`WATCH_IDLE`].
 struct OpenNotify {
     fd: Option<OwnedFd>,
 }
@@ -362,20 +411,29 @@ impl OpenNotify {
     }
 
     /// Wait until the slave may have been opened (an open since the last
-    /// wait returns at once), or at most [`WATCH_POLL_MS`]; the events are consumed.
-    fn wait(&self) {
+    /// wait returns at once) or a stop is requested; the events are consumed.
+    fn wait(&self, stops: &Stops<'_>) {
         let Some(fd) = &self.fd else {
             std::thread::sleep(WATCH_IDLE);
             return;
         };
-        let mut pfd = libc::pollfd {
-            fd: fd.as_raw_fd(),
-            events: libc::POLLIN,
-            revents: 0,
-        };
-        // SAFETY: one valid pollfd; reads into a buffer we own, of its length.
+        let mut pfd = [
+            libc::pollfd {
+                fd: fd.as_raw_fd(),
+                events: libc::POLLIN,
+                revents: 0,
+            },
+            libc::pollfd {
+                fd: stops.fd,
+                events: libc::POLLIN,
+                revents: 0,
+            },
+        ];
+        // SAFETY: two valid pollfds; reads into a buffer we own, of its length.
         unsafe {
-            if libc::poll(&mut pfd, 1, WATCH_POLL_MS) > 0 {
+            if libc::poll(pfd.as_mut_ptr(), 2, WATCH_FOREVER) > 0
+                && pfd[0].revents & libc::POLLIN != 0
+            {
                 let mut buf = [0u8; 256];
                 while libc::read(fd.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len()) > 0 {}
             }
@@ -411,13 +469,13 @@ fn mark_line(master: RawFd, seen: &libc::termios) {
 /// reset), and read again after the open, so only a change landing between
 /// that last read and the write can be lost (a window of one syscall).
 fn restore_line(master: RawFd, path: &Path, pristine: &libc::termios) -> bool {
-    if !hung_up(master, 0) {
+    if !hung_up(master) {
         return false;
     }
     let Ok(before) = get_termios(master) else {
         return false;
     };
-    if same_termios(&before, pristine) || !hung_up(master, 0) {
+    if same_termios(&before, pristine) || !hung_up(master) {
         return false;
     }
     let Ok(c) = std::ffi::CString::new(path.as_os_str().as_encoded_bytes()) else {
@@ -517,6 +575,34 @@ impl Transport for PtyTransport {
             }
         }
         Ok(chunks)
+    }
+
+    /// While a tool holds the slave and its bytes are read as they come
+    /// (no back-pressure), wait in `ppoll` on the master: a request ends the
+    /// wait at once. Otherwise (nobody holds the slave: the master reports a
+    /// hang-up, level-triggered; or bytes are held back) sleep.
+    fn wait_input(&mut self, timeout: Duration) {
+        let start = Instant::now();
+        let hung_up = self.hung_up_until.is_some_and(|t| start < t);
+        if !hung_up && !self.pressured {
+            let mut pfd = libc::pollfd {
+                fd: self.master.as_raw_fd(),
+                events: libc::POLLIN,
+                revents: 0,
+            };
+            let ts = libc::timespec {
+                tv_sec: timeout.as_secs().try_into().unwrap_or(libc::time_t::MAX),
+                tv_nsec: timeout.subsec_nanos().into(),
+            };
+            // SAFETY: one valid pollfd and timespec; no signal mask given.
+            let n = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+            if n <= 0 || pfd.revents & libc::POLLIN != 0 {
+                // Timed out, interrupted, or bytes to read.
+                return;
+            }
+            // A hang-up: the next poll backs off; sleep the rest.
+        }
+        std::thread::sleep(timeout.saturating_sub(start.elapsed()));
     }
 
     fn send(&mut self, bytes: &[u8], audience: Audience) -> Result<(), LinkError> {
