@@ -41,18 +41,26 @@ pub const MAX_SLEEP: Duration = Duration::from_millis(2);
 /// about 100 times a second instead of once per slice. It never runs ahead
 /// of wall time × speed; it falls behind by at most this (plus a slice).
 pub const QUIET_SLEEP: Duration = Duration::from_millis(10);
+/// [`QUIET_SLEEP`] for a transport whose waits end when host bytes come
+/// ([`Transport::wakes_on_input`]: a pty, or no host side): a host byte is
+/// read at once however long the wait, so only a frame the brick sends on
+/// its own after a quiet stretch (and a front end's view) can be this late.
+/// Each wake-up costs far more than its syscalls (the emulator's tables
+/// and the guest's memory are cold again), so fewer of them is most of
+/// what an idle brick at `--speed 1` costs.
+pub const QUIET_SLEEP_WAKING: Duration = Duration::from_millis(50);
 /// The link is quiet when no host byte was read and the brick sent no
 /// frame for this many states (250 ms): then waits may be [`QUIET_SLEEP`]
 /// long. The first host byte after a quiet stretch is read at most that late
 /// (at once from a transport that wakes on input, [`Transport::wait_input`]);
 /// from then on every slice is paced again.
 pub const QUIET_STATES: u64 = STATES_PER_SECOND / 4;
-/// Longest slice while the link is quiet: 10 ms of emulated time. The
-/// catch-up after a quiet wait is one slice of up to this instead of ten
-/// 1 ms slices (the brick runs the same states either way: nothing is
-/// queued for it, and whatever it sends is due to the host in the same
-/// wall-clock instant).
-pub const QUIET_SLICE_STATES: u64 = STATES_PER_SECOND / 100;
+/// Longest slice while the link is quiet: 50 ms of emulated time. The
+/// catch-up after a quiet wait is one slice of up to this instead of one
+/// 1 ms slice per millisecond (the brick runs the same states either way:
+/// nothing is queued for it, and whatever it sends is due to the host in
+/// the same wall-clock instant).
+pub const QUIET_SLICE_STATES: u64 = STATES_PER_SECOND / 20;
 /// At `--speed max`, poll the transport at most this often (wall time).
 const MAX_SPEED_POLL: Duration = Duration::from_micros(500);
 /// How far a brick may run past the state it was asked to run to (the
@@ -398,11 +406,17 @@ impl Runner {
         }
         // A timed room is never quiet: its peers wait on every slice.
         let quiet = paced && horizon.is_none() && self.quiet(now);
+        let waking = transport.wakes_on_input();
         let wait = if !paced {
             self.pacer.rebase(target);
             None
         } else if quiet {
-            self.pacer.wait_batched(now, target, QUIET_SLEEP)
+            let batch = if waking {
+                QUIET_SLEEP_WAKING
+            } else {
+                QUIET_SLEEP
+            };
+            self.pacer.wait_batched(now, target, batch)
         } else {
             self.pacer.wait_before(now, target)
         };
@@ -418,7 +432,21 @@ impl Runner {
             transport.wait_input(wait);
             return Ok(Step::Waited);
         }
+        // A quiet brick a little behind wall time (a wait that a host byte
+        // ended early, or its catch-up) first runs to wall time, then reads:
+        // the byte is stamped with the state of the moment it came, not with
+        // a state up to a quiet wait old (which would answer the tool faster
+        // than a real link). Bytes are read in the next step, before the
+        // brick runs again; a brick further behind (it cannot keep up)
+        // reads first, as every other step does.
+        let catch_up = quiet
+            && waking
+            && self
+                .pacer
+                .allowed()
+                .is_some_and(|a| a.saturating_sub(now) <= QUIET_SLICE_STATES);
         let poll_due = match (self.pacer.speed(), self.last_poll) {
+            _ if catch_up => false,
             // Timed bytes must reach the medium before the brick runs past them.
             _ if horizon.is_some() => true,
             (Speed::Times(_), _) | (_, None) => true,

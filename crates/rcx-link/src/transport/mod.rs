@@ -73,6 +73,13 @@ pub trait Transport {
     fn wait_input(&mut self, timeout: Duration) {
         std::thread::sleep(timeout);
     }
+    /// Whether [`Transport::wait_input`] returns as soon as the host side
+    /// has bytes for the brick (a pty with inotify; nobody at all): a quiet
+    /// link may then wait [`crate::session::QUIET_SLEEP_WAKING`] instead of
+    /// [`crate::session::QUIET_SLEEP`] without delaying a host byte.
+    fn wakes_on_input(&self) -> bool {
+        false
+    }
     /// Hand bytes heard on the medium to the host side.
     fn send(&mut self, bytes: &[u8], audience: Audience) -> Result<(), LinkError>;
     /// Hand due deliveries to the host side, each with the state its frame
@@ -289,6 +296,10 @@ impl Transport for NoTransport {
     }
     fn host_baud(&mut self) -> Option<u32> {
         None
+    }
+    /// No host side: no byte can come.
+    fn wakes_on_input(&self) -> bool {
+        true
     }
     fn describe(&self) -> String {
         "none".to_string()

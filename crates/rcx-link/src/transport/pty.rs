@@ -44,9 +44,6 @@ const LINE_MARK: libc::tcflag_t = libc::IGNBRK;
 /// The watcher's check interval while nobody holds the slave, where it
 /// cannot wait for an open ([`OpenNotify`]).
 const WATCH_IDLE: Duration = Duration::from_millis(1);
-/// With inotify, the idle watcher blocks until an open of the slave or its
-/// stop (no timeout: an idle pty costs no wake-up at all).
-const WATCH_FOREVER: libc::c_int = -1;
 /// How long the slave must stay closed before its line is restored. A tool
 /// that closes and reopens at once (firmdl3 between its 2400 and 4800 baud
 /// phases) sets its new line while a restore that started at the close
@@ -74,6 +71,12 @@ pub struct PtyTransport {
     flushed: u64,
     /// `discarded` when the last warning about it was logged.
     discard_logged: u64,
+    /// Opens of the slave, for [`Transport::wait_input`] while nobody holds it.
+    opens: OpenNotify,
+    /// The last [`Transport::wait_input`] waited on the master until its
+    /// timeout: nothing was there to read, so the next poll need not ask
+    /// the kernel again (one poll syscall less per paced slice).
+    waited_empty: bool,
 }
 
 /// The thread that restores the slave's line after each tool.
@@ -145,6 +148,7 @@ impl PtyTransport {
             }
             None => None,
         };
+        let opens = OpenNotify::new(&path);
         log::info!(
             "IR pty at {}{}",
             path.display(),
@@ -164,6 +168,8 @@ impl PtyTransport {
             left: false,
             flushed: 0,
             discard_logged: 0,
+            opens,
+            waited_empty: false,
         })
     }
 
@@ -374,6 +380,7 @@ fn watch(
 /// too), so an idle pty costs the watcher no wake-up until a tool opens it
 /// (or the transport is dropped). Without inotify it falls back to
 /// checking every [`WATCH_IDLE`].
+#[derive(Debug)]
 struct OpenNotify {
     fd: Option<OwnedFd>,
 }
@@ -410,12 +417,27 @@ impl OpenNotify {
         OpenNotify { fd: None }
     }
 
+    /// Whether opens are seen (inotify works here).
+    fn available(&self) -> bool {
+        self.fd.is_some()
+    }
+
     /// Wait until the slave may have been opened (an open since the last
     /// wait returns at once) or a stop is requested; the events are consumed.
     fn wait(&self, stops: &Stops<'_>) {
-        let Some(fd) = &self.fd else {
+        if self.fd.is_none() {
             std::thread::sleep(WATCH_IDLE);
             return;
+        }
+        self.wait_for(stops.fd, None);
+    }
+
+    /// Wait at most `timeout` (`None`: no limit) for an open of the slave or
+    /// for `other` (a negative fd: none) to become readable; whether an open
+    /// was seen (its events are consumed). Without inotify: false at once.
+    fn wait_for(&self, other: RawFd, timeout: Option<Duration>) -> bool {
+        let Some(fd) = &self.fd else {
+            return false;
         };
         let mut pfd = [
             libc::pollfd {
@@ -424,20 +446,30 @@ impl OpenNotify {
                 revents: 0,
             },
             libc::pollfd {
-                fd: stops.fd,
+                fd: other,
                 events: libc::POLLIN,
                 revents: 0,
             },
         ];
-        // SAFETY: two valid pollfds; reads into a buffer we own, of its length.
+        let ts = timeout.map(|t| libc::timespec {
+            tv_sec: t.as_secs().try_into().unwrap_or(libc::time_t::MAX),
+            tv_nsec: t.subsec_nanos().into(),
+        });
+        let ts_ptr = ts
+            .as_ref()
+            .map_or(std::ptr::null(), |t| t as *const libc::timespec);
+        // SAFETY: two valid pollfds (a negative fd is ignored), a valid or
+        // null timespec, no signal mask; reads into a buffer we own, of its length.
         unsafe {
-            if libc::poll(pfd.as_mut_ptr(), 2, WATCH_FOREVER) > 0
+            if libc::ppoll(pfd.as_mut_ptr(), 2, ts_ptr, std::ptr::null()) > 0
                 && pfd[0].revents & libc::POLLIN != 0
             {
                 let mut buf = [0u8; 256];
                 while libc::read(fd.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len()) > 0 {}
+                return true;
             }
         }
+        false
     }
 }
 
@@ -510,6 +542,9 @@ fn restore_line(master: RawFd, path: &Path, pristine: &libc::termios) -> bool {
 
 impl Transport for PtyTransport {
     fn poll_up_to(&mut self, max: usize) -> Result<Vec<HostChunk>, LinkError> {
+        if std::mem::take(&mut self.waited_empty) {
+            return Ok(Vec::new());
+        }
         let now = Instant::now();
         if self.hung_up_until.is_some_and(|t| now < t) {
             return Ok(Vec::new());
@@ -579,12 +614,17 @@ impl Transport for PtyTransport {
 
     /// While a tool holds the slave and its bytes are read as they come
     /// (no back-pressure), wait in `ppoll` on the master: a request ends the
-    /// wait at once. Otherwise (nobody holds the slave: the master reports a
-    /// hang-up, level-triggered; or bytes are held back) sleep.
+    /// wait at once. While nobody holds it (the master reports a hang-up,
+    /// level-triggered), wait for an open of the slave ([`OpenNotify`]),
+    /// which ends the hang-up back-off. Bytes held back: sleep.
     fn wait_input(&mut self, timeout: Duration) {
         let start = Instant::now();
+        if self.pressured {
+            std::thread::sleep(timeout);
+            return;
+        }
         let hung_up = self.hung_up_until.is_some_and(|t| start < t);
-        if !hung_up && !self.pressured {
+        if !hung_up {
             let mut pfd = libc::pollfd {
                 fd: self.master.as_raw_fd(),
                 events: libc::POLLIN,
@@ -596,13 +636,26 @@ impl Transport for PtyTransport {
             };
             // SAFETY: one valid pollfd and timespec; no signal mask given.
             let n = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+            // Timed out: nothing came (a byte arriving from now on is read
+            // at the poll after the next slice, as one arriving during a slice).
+            self.waited_empty = n == 0;
             if n <= 0 || pfd.revents & libc::POLLIN != 0 {
                 // Timed out, interrupted, or bytes to read.
                 return;
             }
-            // A hang-up: the next poll backs off; sleep the rest.
+            // Hung up with nothing left to read: wait for the next tool.
         }
-        std::thread::sleep(timeout.saturating_sub(start.elapsed()));
+        let rest = timeout.saturating_sub(start.elapsed());
+        if !self.opens.available() {
+            std::thread::sleep(rest);
+        } else if self.opens.wait_for(-1, Some(rest)) {
+            // A tool opened the slave: read it at the next poll.
+            self.hung_up_until = None;
+        }
+    }
+
+    fn wakes_on_input(&self) -> bool {
+        self.opens.available()
     }
 
     fn send(&mut self, bytes: &[u8], audience: Audience) -> Result<(), LinkError> {
