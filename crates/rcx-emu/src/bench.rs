@@ -3,7 +3,9 @@
 //! figure that stays comparable on a loaded machine).
 //!
 //! `RCX_EMU_BENCH=cpu,brickos` runs only the rows whose ids are listed
-//! ([`ROWS`]); profilers use it to time one row.
+//! ([`ROWS`]); profilers use it to time one row. `RCX_EMU_BENCH_EXE=PATH`
+//! runs another build as the child of the `pty` and `talk` rows (before and
+//! after a change, measured by the same bench). `lego` needs `RCX_FIRMWARE`.
 
 use std::io::{Read, Write};
 use std::os::fd::AsRawFd;
@@ -319,8 +321,7 @@ const REAL_TIME_SECONDS: u64 = 10;
 /// an idle pty, measured as the child's CPU time over the wall time (start-up
 /// included: a 1 ms run of the same command costs about 3 ms of CPU).
 fn bench_real_time() -> Result<(), Failure> {
-    let exe = std::env::current_exe()
-        .map_err(|e| Failure::new(format!("bench: cannot find this program: {e}")))?;
+    let exe = child_exe()?;
     for (label, ir) in [("no link", "none"), ("idle pty", "pty")] {
         let before = children_cpu();
         let wall = Instant::now();
@@ -640,8 +641,7 @@ fn bench_talk(brickos: bool) -> Result<(), Failure> {
             replies: vec![encode_slow(!OP_ALIVE, &[]), encode_slow(!(OP_ALIVE ^ TOGGLE_BIT), &[])],
         });
     }
-    let exe = std::env::current_exe()
-        .map_err(|e| Failure::new(format!("bench: cannot find this program: {e}")))?;
+    let exe = child_exe()?;
     for talk in &talks {
         match run_talk(&exe, talk) {
             Ok((cpu, wall, sent, replies)) => crate::stdout_text(&format!(
@@ -778,6 +778,16 @@ fn count_occurrences(hay: &[u8], needle: &[u8]) -> usize {
         }
     }
     n
+}
+
+/// The emulator the `pty` and `talk` rows run as their child: this program,
+/// or `RCX_EMU_BENCH_EXE` (another build, to compare two side by side).
+fn child_exe() -> Result<PathBuf, Failure> {
+    match std::env::var_os("RCX_EMU_BENCH_EXE") {
+        Some(exe) => Ok(PathBuf::from(exe)),
+        None => std::env::current_exe()
+            .map_err(|e| Failure::new(format!("bench: cannot find this program: {e}"))),
+    }
 }
 
 /// User + system CPU time of the waited-for children so far.
