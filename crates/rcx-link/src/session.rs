@@ -6,9 +6,9 @@
 //! A front end (rcx-emu's `Session`) calls [`Runner::step`] in its own loop,
 //! between commands and event output; [`run`] is that loop for a bare
 //! [`Brick`] (tests, tools). Each step either runs one slice or waits at most
-//! [`MAX_SLEEP`] of wall time ([`QUIET_SLEEP`] while no host byte and no
-//! brick frame came for [`QUIET_STATES`]), so a caller polls its stop flag
-//! at least that often at any speed. Waits go through
+//! [`MAX_SLEEP`] of wall time ([`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`]
+//! while no host byte and no brick frame came for [`QUIET_STATES`]), so a
+//! caller polls its stop flag at least that often at any speed. Waits go through
 //! [`Transport::wait_input`], which a pty ends as soon as a tool writes.
 
 use std::collections::VecDeque;
@@ -252,7 +252,8 @@ pub enum Step {
     Ran,
     /// Emulated time is ahead of wall time × speed, or the brick reached
     /// what its room's peers allow ([`Transport::horizon`]): it waited
-    /// (≤ [`MAX_SLEEP`], ≤ [`QUIET_SLEEP`] while the link is quiet).
+    /// (≤ [`MAX_SLEEP`], ≤ [`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`] while
+    /// the link is quiet).
     Waited,
     /// The brick reached `until`; nothing ran.
     Done,
@@ -341,7 +342,7 @@ impl Runner {
     }
 
     /// One slice, or one bounded wait: never blocks longer than [`MAX_SLEEP`]
-    /// ([`QUIET_SLEEP`] while the link is quiet).
+    /// ([`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`] while the link is quiet).
     pub fn step(
         &mut self,
         brick: &mut dyn Brick,

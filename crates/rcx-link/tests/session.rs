@@ -21,8 +21,9 @@ fn tmp(name: &str) -> std::path::PathBuf {
 }
 
 /// A quiet link (no host byte, no brick frame for QUIET_STATES) waits in
-/// ~10 ms steps and catches up in back-to-back slices: far fewer wake-ups
-/// than one per 1 ms slice, and the brick is still never ahead of wall time.
+/// ~50 ms steps (no host side: QUIET_SLEEP_WAKING) and catches up in one
+/// slice: far fewer wake-ups than one per 1 ms slice, and the brick is still
+/// never ahead of wall time.
 #[test]
 fn a_quiet_link_wakes_up_less_often() {
     let mut brick = FakeBrick::new();
