@@ -615,7 +615,7 @@ impl Transport for PtyTransport {
     /// While a tool holds the slave and its bytes are read as they come
     /// (no back-pressure), wait in `ppoll` on the master: a request ends the
     /// wait at once. While nobody holds it (the master reports a hang-up,
-    /// level-triggered), wait for an open of the slave ([`OpenNotify`]),
+    /// level-triggered), wait for an open of the slave (inotify `IN_OPEN`),
     /// which ends the hang-up back-off. Bytes held back: sleep.
     fn wait_input(&mut self, timeout: Duration) {
         let start = Instant::now();
