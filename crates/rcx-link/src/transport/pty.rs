@@ -16,7 +16,6 @@
 //! does).
 
 use std::ffi::CStr;
-use std::io::Write;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd, RawFd};
 use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
@@ -277,8 +276,16 @@ impl Drop for Watcher {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
         // The thread may block in poll without a timeout: wake it (a failed
-        // write means it is gone already).
-        let _ = (&self.wake).write(&[1]);
+        // send means it is gone already; MSG_NOSIGNAL: no SIGPIPE then).
+        // SAFETY: sending one byte from a buffer we own on a socket we own.
+        unsafe {
+            libc::send(
+                self.wake.as_raw_fd(),
+                [1u8].as_ptr().cast(),
+                1,
+                libc::MSG_NOSIGNAL,
+            );
+        }
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
