@@ -20,18 +20,22 @@ fn tmp(name: &str) -> std::path::PathBuf {
     dir.join(name)
 }
 
+/// A fake brick and a runner at `--speed 1` with no host side.
+fn real_time_runner() -> (FakeBrick, Runner) {
+    let opts = RunOptions {
+        speed: Speed::Times(1.0),
+        ..RunOptions::default()
+    };
+    (FakeBrick::new(), Runner::new(opts, 0, &NoTransport))
+}
+
 /// A quiet link (no host byte, no brick frame for QUIET_STATES) waits in
 /// ~50 ms steps (no host side: QUIET_SLEEP_WAKING) and catches up in one
 /// slice: far fewer wake-ups than one per 1 ms slice, and the brick is still
 /// never ahead of wall time.
 #[test]
 fn a_quiet_link_wakes_up_less_often() {
-    let mut brick = FakeBrick::new();
-    let opts = RunOptions {
-        speed: Speed::Times(1.0),
-        ..RunOptions::default()
-    };
-    let mut runner = Runner::new(opts, 0, &NoTransport);
+    let (mut brick, mut runner) = real_time_runner();
     let t0 = Instant::now();
     let quiet_from = rcx_link::session::QUIET_STATES;
     let end = quiet_from + STATES_PER_SECOND / 2;
@@ -57,12 +61,7 @@ fn a_quiet_link_wakes_up_less_often() {
 #[test]
 fn a_quiet_link_catches_up_in_one_slice_within_the_limit() {
     use rcx_link::session::{DEFAULT_SLICE_STATES, QUIET_SLICE_STATES, QUIET_STATES};
-    let mut brick = FakeBrick::new();
-    let opts = RunOptions {
-        speed: Speed::Times(1.0),
-        ..RunOptions::default()
-    };
-    let mut runner = Runner::new(opts, 0, &NoTransport);
+    let (mut brick, mut runner) = real_time_runner();
     while brick.now() < QUIET_STATES {
         runner.step(&mut brick, &mut NoTransport).expect("step");
     }
