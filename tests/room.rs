@@ -67,6 +67,27 @@ fn spawn(emu: &Path, dir: &TempDir, name: &str, args: &[&str]) -> Child {
         .expect("spawn rcx-emu")
 }
 
+/// A brick started with `first` and then on IR line `ir` at `speed` for
+/// `run`, writing its events to `events`.
+#[allow(clippy::too_many_arguments)]
+fn spawn_brick(
+    emu: &Path,
+    dir: &TempDir,
+    name: &str,
+    first: &[&str],
+    ir: &str,
+    speed: &str,
+    run: &str,
+    events: &Path,
+) -> Child {
+    let mut args = first.to_vec();
+    let events = events.to_str().unwrap();
+    args.extend_from_slice(&[
+        "--ir", ir, "--speed", speed, "--for", run, "--events", events,
+    ]);
+    spawn(emu, dir, name, &args)
+}
+
 fn stderr(dir: &TempDir, name: &str) -> String {
     std::fs::read_to_string(dir.join(&format!("{name}.stderr"))).unwrap_or_default()
 }
@@ -101,21 +122,7 @@ fn start_room(
     speed: &str,
 ) -> Child {
     let ir = format!("tcp-listen:127.0.0.1:{port},wait=1");
-    let room = spawn(
-        emu,
-        dir,
-        "b",
-        &[
-            "--ir",
-            &ir,
-            "--speed",
-            speed,
-            "--for",
-            run,
-            "--events",
-            events.to_str().unwrap(),
-        ],
-    );
+    let room = spawn_brick(emu, dir, "b", &[], &ir, speed, run, events);
     let t0 = Instant::now();
     while !stderr(dir, "b").contains("IR room listening") {
         assert!(
@@ -138,25 +145,13 @@ fn start_pinger(
     speed: &str,
 ) -> Child {
     let ir = format!("tcp:127.0.0.1:{port}");
-    spawn(
-        emu,
-        dir,
-        "a",
-        &[
-            "--firmware",
-            fw.to_str().unwrap(),
-            "--firmware-base",
-            "0x8000",
-            "--ir",
-            &ir,
-            "--speed",
-            speed,
-            "--for",
-            run,
-            "--events",
-            events.to_str().unwrap(),
-        ],
-    )
+    let firmware = [
+        "--firmware",
+        fw.to_str().unwrap(),
+        "--firmware-base",
+        "0x8000",
+    ];
+    spawn_brick(emu, dir, "a", &firmware, &ir, speed, run, events)
 }
 
 /// Run the pair once at `speed`; the two events files' text.

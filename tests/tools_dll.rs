@@ -73,13 +73,7 @@ fn dll_session(speed: &str, firmdl3: bool) {
     let mut emu = Emu::start(&emu_bin, &dir, &args);
     let tty = format!("--tty={}", emu.tty());
     if firmdl3 {
-        let run = tool(
-            &dir,
-            "firmdl3",
-            &[&tty, BRICKOS_SREC],
-            Duration::from_secs(150),
-        );
-        assert_eq!(run.code, Some(0), "firmdl3: {}", run.text());
+        firmdl3_brickos(&dir, &tty, "firmdl3");
     } else {
         // brickOS boots (1 s emulated).
         std::thread::sleep(Duration::from_millis(1500));

@@ -91,13 +91,7 @@ fn firmdl3_killed_mid_download_then_retried() {
     assert_eq!(killed.code, None, "killed: {}", killed.text());
     assert!(emu.running(), "rcx-emu survived the kill");
     // firmdl3 again: the brick still talks fast mode, firmdl3 finds it there.
-    let retry = tool(
-        &dir,
-        "firmdl3",
-        &[&tty, BRICKOS_SREC],
-        Duration::from_secs(150),
-    );
-    assert_eq!(retry.code, Some(0), "retry: {}", retry.text());
+    firmdl3_brickos(&dir, &tty, "retry");
     std::thread::sleep(Duration::from_millis(1500));
     let exit = emu.stop();
     assert_eq!(

@@ -27,13 +27,7 @@ fn tools_talk_to_a_restored_brick_that_kept_its_program() {
     let save = format!("{}@exit", state.display());
     let mut emu = Emu::start(&emu_bin, &dir, &["--speed", "max", "--save-state", &save]);
     let tty = format!("--tty={}", emu.tty());
-    let run = tool(
-        &dir,
-        "firmdl3",
-        &[&tty, BRICKOS_SREC],
-        Duration::from_secs(150),
-    );
-    assert_eq!(run.code, Some(0), "firmdl3: {}", run.text());
+    firmdl3_brickos(&dir, &tty, "firmdl3");
     let run = tool(&dir, "dll", &[&tty, lx], Duration::from_secs(60));
     assert_eq!(run.code, Some(0), "dll: {}", run.text());
     emu.stop_clean();

@@ -359,6 +359,19 @@ pub fn tool(dir: &TempDir, program: &str, args: &[&str], limit: Duration) -> Too
     ToolChild::spawn(dir, program, args).finish(limit)
 }
 
+/// Download brickOS with `firmdl3` (fast mode) over the pty `tty`
+/// (`--tty=…`) and assert that it succeeded; `what` names the step in the
+/// failure message.
+pub fn firmdl3_brickos(dir: &TempDir, tty: &str, what: &str) {
+    let run = tool(
+        dir,
+        "firmdl3",
+        &[tty, BRICKOS_SREC],
+        Duration::from_secs(150),
+    );
+    assert_eq!(run.code, Some(0), "{what}: {}", run.text());
+}
+
 /// Build `tests/data/brickos/NAME.c` into `NAME.lx` in `dir` with the
 /// installed brickOS kit (gcc-h8300-hms); `None` after a skip.
 pub fn build_lx(dir: &TempDir, name: &str) -> Option<PathBuf> {
