@@ -12,21 +12,6 @@ use tools_common::*;
 /// States per millisecond (φ = 16 MHz).
 const STATES_PER_MS: u64 = 16_000;
 
-/// Motor A changes as (state, mode, duty).
-fn motor_a(events: &[serde_json::Value]) -> Vec<(u64, String, u64)> {
-    events
-        .iter()
-        .filter(|e| e["kind"] == "motor" && e["port"] == "A")
-        .map(|e| {
-            (
-                e["state"].as_u64().unwrap_or(0),
-                e["mode"].as_str().unwrap_or("").to_string(),
-                e["duty"].as_u64().unwrap_or(0),
-            )
-        })
-        .collect()
-}
-
 /// Check that spin.lx ran: motor A forward at full speed for its 500 ms
 /// sleep, then off. (The motor meter reports 32 ms windows, so 480–544 ms.)
 /// Earlier windows are printed, not failed: since the motor meter change in

@@ -72,17 +72,7 @@ fn tools_talk_to_a_restored_brick_that_kept_its_program() {
             .all(|e| e["state"].as_u64().unwrap_or(0) >= t.saturating_sub(300 * STATES_PER_MS)),
         "the loaded run wrote events from long before the state"
     );
-    let a: Vec<(u64, String, u64)> = ev
-        .iter()
-        .filter(|e| e["kind"] == "motor" && e["port"] == "A")
-        .map(|e| {
-            (
-                e["state"].as_u64().unwrap_or(0),
-                e["mode"].as_str().unwrap_or("").to_string(),
-                e["duty"].as_u64().unwrap_or(0),
-            )
-        })
-        .collect();
+    let a = motor_a(&ev);
     let fwd = a
         .iter()
         .position(|(_, m, d)| m == "fwd" && *d == 100)

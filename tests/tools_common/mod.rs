@@ -359,6 +359,21 @@ pub fn tool(dir: &TempDir, program: &str, args: &[&str], limit: Duration) -> Too
     ToolChild::spawn(dir, program, args).finish(limit)
 }
 
+/// Motor A changes as (state, mode, duty).
+pub fn motor_a(events: &[serde_json::Value]) -> Vec<(u64, String, u64)> {
+    events
+        .iter()
+        .filter(|e| e["kind"] == "motor" && e["port"] == "A")
+        .map(|e| {
+            (
+                e["state"].as_u64().unwrap_or(0),
+                e["mode"].as_str().unwrap_or("").to_string(),
+                e["duty"].as_u64().unwrap_or(0),
+            )
+        })
+        .collect()
+}
+
 /// Download brickOS with `firmdl3` (fast mode) over the pty `tty`
 /// (`--tty=…`) and assert that it succeeded; `what` names the step in the
 /// failure message.
