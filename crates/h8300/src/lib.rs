@@ -79,6 +79,15 @@ const NO_PREFETCH: u64 = 1 << 32;
 /// Stack pointer register number (R7).
 pub const SP: usize = 7;
 
+/// Index of byte register `n` (0–7 = RnH, 8–F = RnL) in the host bytes of
+/// `Cpu::r`: one byte load or store instead of a shift and a merge.
+#[inline(always)]
+fn byte_index(n: u16) -> usize {
+    let low = (n >> 3) & 1;
+    let low_byte_first = u16::from(cfg!(target_endian = "little"));
+    usize::from(((n & 7) << 1) | (low ^ low_byte_first))
+}
+
 /// The CPU: registers, CCR, PC and the prefetched instruction word.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Cpu {
@@ -299,23 +308,17 @@ impl Cpu {
     /// Byte register `n` (0–7 = R0H–R7H, 8–F = R0L–R7L).
     #[inline(always)]
     pub fn r8(&self, n: u16) -> u8 {
-        let w = self.r[(n & 7) as usize];
-        if n & 8 != 0 {
-            w as u8
-        } else {
-            (w >> 8) as u8
-        }
+        let i = byte_index(n);
+        // SAFETY: `r` is 16 initialised bytes and `i` < 16.
+        unsafe { *(self.r.as_ptr() as *const u8).add(i) }
     }
 
     /// Write byte register `n` (0–7 = R0H–R7H, 8–F = R0L–R7L).
     #[inline(always)]
     pub fn set_r8(&mut self, n: u16, v: u8) {
-        let w = &mut self.r[(n & 7) as usize];
-        if n & 8 != 0 {
-            *w = (*w & 0xFF00) | u16::from(v);
-        } else {
-            *w = (*w & 0x00FF) | (u16::from(v) << 8);
-        }
+        let i = byte_index(n);
+        // SAFETY: as in `r8`; any byte value is a valid half of a u16.
+        unsafe { *(self.r.as_mut_ptr() as *mut u8).add(i) = v }
     }
 
     /// The last fetch of an instruction: read the first word at `addr` (bit 0

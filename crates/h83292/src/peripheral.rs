@@ -15,6 +15,7 @@
 //! deadlines), so a module keeps no state that its fields do not hold.
 
 use crate::adc::Adc;
+use crate::bus::REG_START;
 use crate::frt::Frt;
 use crate::ports::Ports;
 use crate::regs;
@@ -22,6 +23,9 @@ use crate::sci::Sci;
 use crate::tmr::Tmr;
 use crate::wdt::Wdt;
 use crate::External;
+
+/// Addresses in the register field (0xFF88–0xFFFF).
+const REG_COUNT: usize = 0x1_0000 - REG_START as usize;
 
 /// What a module sees of the chip during one call: the state, the board,
 /// and the signals it may raise for the MCU.
@@ -102,6 +106,27 @@ macro_rules! peripherals {
         #[derive(Clone, Copy)]
         enum Slot { $($field),* }
 
+        /// The module owning each register-field address from
+        /// [`REG_START`]: one load instead of a chain of range compares,
+        /// built from the `regs` patterns at compile time.
+        const OWNER: [Option<Slot>; REG_COUNT] = {
+            let mut t = [None; REG_COUNT];
+            let mut i = 0;
+            while i < REG_COUNT {
+                let addr = REG_START + i as u16;
+                $( if matches!(addr, $regs) { t[i] = Some(Slot::$field); } )*
+                i += 1;
+            }
+            t
+        };
+
+        /// The module owning register `addr`, if any.
+        #[inline(always)]
+        fn slot_of(addr: u16) -> Option<Slot> {
+            let i = usize::from(addr.wrapping_sub(REG_START));
+            if i < REG_COUNT { OWNER[i] } else { None }
+        }
+
         /// Number of modules.
         pub(crate) const COUNT: usize = [$(Slot::$field),*].len();
         /// Stale mask with every module set.
@@ -127,48 +152,43 @@ macro_rules! peripherals {
             /// The stale bit of the module owning register `addr` (0: none).
             #[inline]
             pub(crate) fn owner(addr: u16) -> u32 {
-                match addr {
-                    $( $regs => 1 << Slot::$field as u32, )*
-                    _ => 0,
-                }
+                slot_of(addr).map_or(0, |s| 1 << s as u32)
             }
 
             /// Register read; `None` when no module owns `addr`. The flag
             /// says whether the read ends the CPU's run.
             #[inline]
             pub(crate) fn read<E: External>(&mut self, addr: u16, io: &mut Io<E>) -> Option<(u8, bool)> {
-                match addr {
-                    $( $regs => Some((
+                match slot_of(addr)? {
+                    $( Slot::$field => Some((
                         Peripheral::<E>::read(&mut self.$field, addr, io),
                         <$ty as Peripheral<E>>::READ_ENDS_RUN,
                     )), )*
-                    _ => None,
                 }
             }
 
             /// Register write; false when no module owns `addr`.
             #[inline]
             pub(crate) fn write<E: External>(&mut self, addr: u16, v: u8, io: &mut Io<E>) -> bool {
-                match addr {
-                    $( $regs => { Peripheral::<E>::write(&mut self.$field, addr, v, io); true } )*
-                    _ => false,
+                match slot_of(addr) {
+                    $( Some(Slot::$field) => { Peripheral::<E>::write(&mut self.$field, addr, v, io); true } )*
+                    None => false,
                 }
             }
 
             /// Word write taken whole by its module (see [`Peripheral::write_word`]).
             #[inline]
             pub(crate) fn write_word<E: External>(&mut self, addr: u16, v: u16, io: &mut Io<E>) -> bool {
-                match addr {
-                    $( $regs => Peripheral::<E>::write_word(&mut self.$field, addr, v, io), )*
-                    _ => false,
+                match slot_of(addr) {
+                    $( Some(Slot::$field) => Peripheral::<E>::write_word(&mut self.$field, addr, v, io), )*
+                    None => false,
                 }
             }
 
             /// Register peek; `None` when no module owns `addr`.
             pub(crate) fn peek<E: External>(&self, addr: u16) -> Option<u8> {
-                match addr {
-                    $( $regs => Some(Peripheral::<E>::peek(&self.$field, addr)), )*
-                    _ => None,
+                match slot_of(addr)? {
+                    $( Slot::$field => Some(Peripheral::<E>::peek(&self.$field, addr)), )*
                 }
             }
 
