@@ -301,6 +301,18 @@ impl Transport for NoTransport {
     fn wakes_on_input(&self) -> bool {
         true
     }
+    /// Sleep, ended early by a signal (SIGINT/SIGTERM stop the run at once
+    /// however long a quiet wait is; `std::thread::sleep` would resume).
+    fn wait_input(&mut self, timeout: Duration) {
+        let ts = libc::timespec {
+            tv_sec: timeout.as_secs().try_into().unwrap_or(libc::time_t::MAX),
+            tv_nsec: timeout.subsec_nanos().into(),
+        };
+        // SAFETY: a valid timespec; the remainder pointer may be null.
+        unsafe {
+            libc::nanosleep(&ts, std::ptr::null_mut());
+        }
+    }
     fn describe(&self) -> String {
         "none".to_string()
     }
