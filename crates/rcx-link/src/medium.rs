@@ -518,6 +518,12 @@ impl Medium {
         }
     }
 
+    /// The state at which the next byte is due to the host side (the end of
+    /// its frame), if one is pending.
+    pub fn next_due(&self) -> Option<u64> {
+        self.pending.front().map(|d| d.at)
+    }
+
     /// Bytes whose frames have ended by `now`, in time order.
     pub fn due(&mut self, now: u64) -> Vec<Delivery> {
         let n = self.pending.partition_point(|d| d.at <= now);

@@ -6,7 +6,8 @@
 //! A front end (rcx-emu's `Session`) calls [`Runner::step`] in its own loop,
 //! between commands and event output; [`run`] is that loop for a bare
 //! [`Brick`] (tests, tools). Each step either runs one slice or waits at most
-//! [`MAX_SLEEP`] of wall time ([`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`]
+//! [`MAX_SLEEP`] of wall time ([`LINE_SLEEP`] on a transport that wakes on
+//! input; [`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`]
 //! while no host byte and no brick frame came for [`QUIET_STATES`]), so a
 //! caller polls its stop flag at least that often at any speed. Waits go through
 //! [`Transport::wait_input`], which a pty ends as soon as a tool writes.
@@ -61,6 +62,15 @@ pub const QUIET_STATES: u64 = STATES_PER_SECOND / 4;
 /// nothing is queued for it, and whatever it sends is due to the host in
 /// the same wall-clock instant).
 pub const QUIET_SLICE_STATES: u64 = STATES_PER_SECOND / 20;
+/// Longest slice while a link with traffic is paced on a transport that
+/// wakes on input: one frame of the brick's line (4.58 ms at 2400 8O1), at
+/// most 5 ms. A frame the brick starts within a slice ends no earlier than
+/// the slice, so it is known before it is due, and the slice after ends
+/// where it is due (docs/ir-link.md §4).
+pub const LINE_SLICE_MAX_STATES: u64 = 5 * STATES_PER_SECOND / 1000;
+/// Longest wait inside one step on such a link: [`LINE_SLICE_MAX_STATES`]
+/// of wall time (a host byte ends it at once).
+pub const LINE_SLEEP: Duration = Duration::from_millis(5);
 /// At `--speed max`, poll the transport at most this often (wall time).
 const MAX_SPEED_POLL: Duration = Duration::from_micros(500);
 /// How far a brick may run past the state it was asked to run to (the
@@ -252,8 +262,8 @@ pub enum Step {
     Ran,
     /// Emulated time is ahead of wall time × speed, or the brick reached
     /// what its room's peers allow ([`Transport::horizon`]): it waited
-    /// (≤ [`MAX_SLEEP`], ≤ [`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`] while
-    /// the link is quiet).
+    /// (≤ [`MAX_SLEEP`] or [`LINE_SLEEP`]; while the link is quiet ≤
+    /// [`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`]).
     Waited,
     /// The brick reached `until`; nothing ran.
     Done,
@@ -272,6 +282,8 @@ pub struct Runner {
     wall_start: Instant,
     /// State of the last link activity (a host byte read, a brick frame sent).
     last_active: u64,
+    /// The last wait ended before its timeout (a host byte, an open, a signal).
+    woken: bool,
 }
 
 impl Runner {
@@ -293,6 +305,7 @@ impl Runner {
             first_state,
             wall_start,
             last_active: first_state,
+            woken: false,
         }
     }
 
@@ -342,7 +355,8 @@ impl Runner {
     }
 
     /// One slice, or one bounded wait: never blocks longer than [`MAX_SLEEP`]
-    /// ([`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`] while the link is quiet).
+    /// ([`LINE_SLEEP`] on a transport that wakes on input; [`QUIET_SLEEP`]
+    /// or [`QUIET_SLEEP_WAKING`] while the link is quiet).
     pub fn step(
         &mut self,
         brick: &mut dyn Brick,
@@ -376,7 +390,9 @@ impl Runner {
     }
 
     /// One slice of `slice` states, which while the link is quiet may grow
-    /// to what wall time allows, up to [`QUIET_SLICE_STATES`] and `limit`.
+    /// to what wall time allows, up to [`QUIET_SLICE_STATES`] and `limit`; with
+    /// traffic on a transport that wakes on input, one frame of the line
+    /// ([`LINE_SLICE_MAX_STATES`]), ending where the next byte is due.
     fn step_inner(
         &mut self,
         brick: &mut dyn Brick,
@@ -408,9 +424,43 @@ impl Runner {
         // A timed room is never quiet: its peers wait on every slice.
         let quiet = paced && horizon.is_none() && self.quiet(now);
         let waking = transport.wakes_on_input();
-        let wait = if !paced {
-            self.pacer.rebase(target);
+        let woken = std::mem::take(&mut self.woken);
+        // Traffic, paced, on a transport whose waits a host byte ends: one
+        // frame of the brick's line per slice, ending where the next byte
+        // is due to the host, instead of 1 ms slices. A frame the brick
+        // starts in a slice ends at or after the slice's end, so it is handed
+        // over at its end as before (or earlier: not up to a slice late).
+        let framed = paced
+            && !quiet
+            && waking
+            && horizon.is_none()
+            && matches!(self.pacer.speed(), Speed::Times(_));
+        let mut to_wall = false;
+        if framed {
+            let frame = brick.line().frame_states().clamp(1, LINE_SLICE_MAX_STATES);
+            target = now.saturating_add(frame.max(slice).min(limit));
+            if let Some(u) = self.until {
+                target = target.min(u);
+            }
+            if let Some(due) = self.link.medium.next_due().filter(|&d| d > now) {
+                target = target.min(due);
+            }
+            // A wait a host byte ended: run to wall time first, then read
+            // it (next step), so it is stamped with the state it came at.
+            if let Some(allowed) = self.pacer.allowed().filter(|&a| woken && a > now) {
+                if allowed < target {
+                    target = allowed;
+                    to_wall = true;
+                }
+            }
+        }
+        let wait = if !paced || to_wall {
+            if !paced {
+                self.pacer.rebase(target);
+            }
             None
+        } else if framed {
+            self.pacer.wait_capped(now, target, LINE_SLEEP)
         } else if quiet {
             let batch = if waking {
                 QUIET_SLEEP_WAKING
@@ -430,7 +480,9 @@ impl Runner {
                     .wait_before(now, target)
                     .unwrap_or(Duration::ZERO);
             }
+            let asleep = Instant::now();
             transport.wait_input(wait);
+            self.woken = asleep.elapsed() < wait;
             return Ok(Step::Waited);
         }
         // A quiet brick a little behind wall time (a wait that a host byte
@@ -447,7 +499,7 @@ impl Runner {
                 .allowed()
                 .is_some_and(|a| a.saturating_sub(now) <= QUIET_SLICE_STATES);
         let poll_due = match (self.pacer.speed(), self.last_poll) {
-            _ if catch_up => false,
+            _ if catch_up || to_wall => false,
             // Timed bytes must reach the medium before the brick runs past them.
             _ if horizon.is_some() => true,
             (Speed::Times(_), _) | (_, None) => true,
@@ -476,6 +528,12 @@ impl Runner {
             None => target,
         };
         let frames = self.link.medium.pump(brick, pump_to);
+        if framed {
+            // The echo of a host byte just put on the air is due when it ends.
+            if let Some(due) = self.link.medium.next_due().filter(|&d| d > now) {
+                target = target.min(due);
+            }
+        }
         self.link.summary.host_bytes += frames.len() as u64;
         let brick_bytes = self.link.summary.brick_bytes;
         brick.run_until(target);

@@ -88,6 +88,77 @@ fn a_quiet_link_catches_up_in_one_slice_within_the_limit() {
     }
 }
 
+/// A host side that wakes on input (as a pty does), hands one request over
+/// at its first poll and keeps what it is given.
+struct WakingHost {
+    request: Vec<u8>,
+    delivered: Vec<rcx_link::medium::Delivery>,
+}
+
+impl Transport for WakingHost {
+    fn poll_up_to(&mut self, max: usize) -> Result<Vec<HostChunk>, rcx_link::LinkError> {
+        if self.request.is_empty() || max == 0 {
+            return Ok(Vec::new());
+        }
+        Ok(vec![HostChunk {
+            at: None,
+            source: 0,
+            baud: None,
+            bytes: std::mem::take(&mut self.request),
+        }])
+    }
+    fn wakes_on_input(&self) -> bool {
+        true
+    }
+    fn send(
+        &mut self,
+        _bytes: &[u8],
+        _audience: rcx_link::Audience,
+    ) -> Result<(), rcx_link::LinkError> {
+        Ok(())
+    }
+    fn deliver(&mut self, due: &[rcx_link::medium::Delivery]) -> Result<(), rcx_link::LinkError> {
+        self.delivered.extend_from_slice(due);
+        Ok(())
+    }
+    fn host_baud(&mut self) -> Option<u32> {
+        None
+    }
+    fn describe(&self) -> String {
+        "waking".into()
+    }
+}
+
+/// While a tool talks on a transport that wakes on input, slices are a
+/// frame of the line long and end where the next byte is due: every echo
+/// and reply byte is handed over in the step whose slice ends at its frame's
+/// end (not up to a slice later), in far fewer slices than one a millisecond.
+#[test]
+fn a_talking_link_runs_frame_slices_that_end_where_bytes_are_due() {
+    let (mut brick, mut runner) = real_time_runner();
+    let mut host = WakingHost {
+        request: encode_slow(0x10, &[]),
+        delivered: Vec::new(),
+    };
+    let (mut ran, mut seen) = (0, 0);
+    // 7 echo and 7 reply bytes.
+    while host.delivered.len() < 14 {
+        assert!(brick.now() < STATES_PER_SECOND, "no reply within 1 s");
+        if runner.step(&mut brick, &mut host).expect("step") == Step::Ran {
+            ran += 1;
+        }
+        for d in &host.delivered[seen..] {
+            assert_eq!(d.at, brick.now(), "byte {:#04x} handed over late", d.byte);
+        }
+        seen = host.delivered.len();
+    }
+    let exchange_ms = brick.now() / (STATES_PER_SECOND / 1000);
+    assert!(
+        ran < exchange_ms / 2,
+        "{ran} slices for an exchange of {exchange_ms} ms"
+    );
+}
+
 #[test]
 fn emulated_time_never_runs_ahead_of_wall_time() {
     let mut brick = FakeBrick::new();
