@@ -124,6 +124,12 @@ pub trait Frontend {
     fn finish(&mut self, _view: &View<'_>) -> Result<(), Failure> {
         Ok(())
     }
+    /// Whether a person watches this front end (the terminal's LCD line, the
+    /// web face) and sends it keys: then a quiet link still wakes the session
+    /// 20 times a second; with none, 4 (docs/ir-link.md §4).
+    fn watched(&self) -> bool {
+        false
+    }
 }
 
 /// How to run a session.
@@ -289,6 +295,10 @@ impl<'a> Session<'a> {
     /// `--fault=exit`; every front end gets every view.
     pub fn run(&mut self, fronts: &mut [&mut dyn Frontend]) -> Result<StopReason, Failure> {
         let mut fault: Option<TimedEvent> = None;
+        if !fronts.iter().any(|f| f.watched()) {
+            self.runner
+                .set_quiet_wait(rcx_link::session::QUIET_SLEEP_UNWATCHED);
+        }
         self.save_due()?;
         let reason = 'run: loop {
             if let Some(s) = &self.signals {

@@ -173,6 +173,10 @@ impl Terminal {
 }
 
 impl Frontend for Terminal {
+    fn watched(&self) -> bool {
+        true
+    }
+
     fn update(&mut self, view: &View<'_>) -> Result<Flow, Failure> {
         let logged = LOG_WRITTEN.load(Ordering::Relaxed);
         if !logged && self.last_draw.is_some_and(|t| t.elapsed() < REDRAW_EVERY) {

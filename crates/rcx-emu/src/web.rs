@@ -447,6 +447,10 @@ impl WebFace {
 }
 
 impl Frontend for WebFace {
+    fn watched(&self) -> bool {
+        true
+    }
+
     fn update(&mut self, view: &View<'_>) -> Result<Flow, Failure> {
         let now = Instant::now();
         let Ok(mut snap) = self.shared.snapshot.lock() else {

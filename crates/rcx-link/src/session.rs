@@ -7,7 +7,7 @@
 //! between commands and event output; [`run`] is that loop for a bare
 //! [`Brick`] (tests, tools). Each step either runs one slice or waits at most
 //! [`MAX_SLEEP`] of wall time ([`LINE_SLEEP`] on a transport that wakes on
-//! input; [`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`]
+//! input; [`QUIET_SLEEP`], [`QUIET_SLEEP_WAKING`] or [`QUIET_SLEEP_UNWATCHED`]
 //! while no host byte and no brick frame came for [`QUIET_STATES`]), so a
 //! caller polls its stop flag at least that often at any speed. Waits go through
 //! [`Transport::wait_input`], which a pty ends as soon as a tool writes.
@@ -50,13 +50,22 @@ pub const QUIET_SLEEP: Duration = Duration::from_millis(10);
 /// and the guest's memory are cold again), so fewer of them is most of
 /// what an idle brick at `--speed 1` costs.
 pub const QUIET_SLEEP_WAKING: Duration = Duration::from_millis(50);
+/// [`QUIET_SLEEP_WAKING`] when nobody watches the brick (no terminal, no
+/// web face: [`Runner::set_quiet_wait`]): what a longer wait delays is then
+/// only a frame the brick sends on its own after a quiet stretch, and the
+/// `--events` lines. An idle brickOS at `--speed 1` wakes 4 times a second
+/// instead of 20; each wake-up runs the brick at well under its warm speed
+/// (docs/cpu.md, "Issue 9, fifth pass").
+pub const QUIET_SLEEP_UNWATCHED: Duration = Duration::from_millis(250);
 /// The link is quiet when no host byte was read and the brick sent no
 /// frame for this many states (250 ms): then waits may be [`QUIET_SLEEP`]
 /// long. The first host byte after a quiet stretch is read at most that late
 /// (at once from a transport that wakes on input, [`Transport::wait_input`]);
 /// from then on every slice is paced again.
 pub const QUIET_STATES: u64 = STATES_PER_SECOND / 4;
-/// Longest slice while the link is quiet: 50 ms of emulated time. The
+/// Longest slice while the link is quiet: 50 ms of emulated time (the
+/// quiet wait's worth at real time when [`Runner::set_quiet_wait`] made it
+/// longer). The
 /// catch-up after a quiet wait is one slice of up to this instead of one
 /// 1 ms slice per millisecond (the brick runs the same states either way:
 /// nothing is queued for it, and whatever it sends is due to the host in
@@ -199,7 +208,7 @@ impl Pacer {
 
     /// While the brick, now at `now`, may not run to `target`: how long to
     /// wait so that it may then run `batch` of wall time × speed past `now`
-    /// (in one catch-up slice of at most [`QUIET_SLICE_STATES`]); at most
+    /// (in one catch-up slice of at most the quiet slice); at most
     /// `batch`; `None` when it may run now.
     fn wait_batched(&mut self, now: u64, target: u64, batch: Duration) -> Option<Duration> {
         self.wait_before(now, target)?;
@@ -263,7 +272,7 @@ pub enum Step {
     /// Emulated time is ahead of wall time × speed, or the brick reached
     /// what its room's peers allow ([`Transport::horizon`]): it waited
     /// (≤ [`MAX_SLEEP`] or [`LINE_SLEEP`]; while the link is quiet ≤
-    /// [`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`]).
+    /// [`QUIET_SLEEP`] or the quiet wait, [`Runner::set_quiet_wait`]).
     Waited,
     /// The brick reached `until`; nothing ran.
     Done,
@@ -282,6 +291,12 @@ pub struct Runner {
     wall_start: Instant,
     /// State of the last link activity (a host byte read, a brick frame sent).
     last_active: u64,
+    /// The quiet wait on a transport that wakes on input
+    /// ([`QUIET_SLEEP_WAKING`] unless [`Runner::set_quiet_wait`] changed it).
+    quiet_wait: Duration,
+    /// The longest catch-up slice after a quiet wait: the wait's worth of
+    /// states at real time, at least [`QUIET_SLICE_STATES`].
+    quiet_slice: u64,
     /// The last wait ended before its timeout (a host byte, an open, a signal).
     woken: bool,
 }
@@ -305,8 +320,20 @@ impl Runner {
             first_state,
             wall_start,
             last_active: first_state,
+            quiet_wait: QUIET_SLEEP_WAKING,
+            quiet_slice: QUIET_SLICE_STATES,
             woken: false,
         }
+    }
+
+    /// Wait this long while the link is quiet on a transport that wakes on
+    /// input ([`QUIET_SLEEP_WAKING`] by default, [`QUIET_SLEEP_UNWATCHED`]
+    /// when no front end shows the brick), catching up in slices of up to
+    /// that much emulated time at real time.
+    pub fn set_quiet_wait(&mut self, wait: Duration) {
+        self.quiet_wait = wait.max(Duration::from_millis(1));
+        let states = (self.quiet_wait.as_secs_f64() * STATES_PER_SECOND as f64) as u64;
+        self.quiet_slice = states.max(QUIET_SLICE_STATES);
     }
 
     /// The link (medium, progress, decoded packets).
@@ -356,7 +383,7 @@ impl Runner {
 
     /// One slice, or one bounded wait: never blocks longer than [`MAX_SLEEP`]
     /// ([`LINE_SLEEP`] on a transport that wakes on input; [`QUIET_SLEEP`]
-    /// or [`QUIET_SLEEP_WAKING`] while the link is quiet).
+    /// or the quiet wait, [`Runner::set_quiet_wait`], while the link is quiet).
     pub fn step(
         &mut self,
         brick: &mut dyn Brick,
@@ -367,7 +394,7 @@ impl Runner {
 
     /// [`Runner::step`], running at most `limit` states (a save point ahead):
     /// one slice, or while the link is quiet one catch-up slice of up to
-    /// [`QUIET_SLICE_STATES`].
+    /// [`QUIET_SLICE_STATES`] (longer with a longer quiet wait).
     pub fn step_within(
         &mut self,
         brick: &mut dyn Brick,
@@ -390,7 +417,7 @@ impl Runner {
     }
 
     /// One slice of `slice` states, which while the link is quiet may grow
-    /// to what wall time allows, up to [`QUIET_SLICE_STATES`] and `limit`; with
+    /// to what wall time allows, up to the quiet slice and `limit`; with
     /// traffic on a transport that wakes on input, one frame of the line
     /// ([`LINE_SLICE_MAX_STATES`]), ending where the next byte is due.
     fn step_inner(
@@ -462,11 +489,7 @@ impl Runner {
         } else if framed {
             self.pacer.wait_capped(now, target, LINE_SLEEP)
         } else if quiet {
-            let batch = if waking {
-                QUIET_SLEEP_WAKING
-            } else {
-                QUIET_SLEEP
-            };
+            let batch = if waking { self.quiet_wait } else { QUIET_SLEEP };
             self.pacer.wait_batched(now, target, batch)
         } else {
             self.pacer.wait_before(now, target)
@@ -497,7 +520,7 @@ impl Runner {
             && self
                 .pacer
                 .allowed()
-                .is_some_and(|a| a.saturating_sub(now) <= QUIET_SLICE_STATES);
+                .is_some_and(|a| a.saturating_sub(now) <= self.quiet_slice);
         let poll_due = match (self.pacer.speed(), self.last_poll) {
             _ if catch_up || to_wall => false,
             // Timed bytes must reach the medium before the brick runs past them.
@@ -512,7 +535,7 @@ impl Runner {
         if quiet && self.quiet(now) {
             // Still nothing from the host: catch up in one slice, as far as
             // wall time allows (never ahead of it).
-            let mut end = now.saturating_add(slice.max(QUIET_SLICE_STATES).min(limit));
+            let mut end = now.saturating_add(slice.max(self.quiet_slice).min(limit));
             if let Some(u) = self.until {
                 end = end.min(u);
             }

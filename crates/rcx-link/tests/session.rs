@@ -88,6 +88,41 @@ fn a_quiet_link_catches_up_in_one_slice_within_the_limit() {
     }
 }
 
+/// With a longer quiet wait (`set_quiet_wait`: rcx-emu's when no front end
+/// shows the brick), a quiet link catches up in slices of that wait's
+/// worth: longer than the default quiet slice, never longer than the wait,
+/// never ahead of wall time.
+#[test]
+fn a_longer_quiet_wait_catches_up_in_longer_slices() {
+    use rcx_link::session::{QUIET_SLEEP_UNWATCHED, QUIET_SLICE_STATES, QUIET_STATES};
+    let (mut brick, mut runner) = real_time_runner();
+    runner.set_quiet_wait(QUIET_SLEEP_UNWATCHED);
+    let wait_states = (QUIET_SLEEP_UNWATCHED.as_secs_f64() * STATES_PER_SECOND as f64) as u64;
+    let t0 = Instant::now();
+    while brick.now() < QUIET_STATES {
+        runner.step(&mut brick, &mut NoTransport).expect("step");
+    }
+    let (mut ran, mut longest) = (0, 0);
+    while ran < 4 {
+        let before = brick.now();
+        if runner.step(&mut brick, &mut NoTransport).expect("step") == Step::Ran {
+            ran += 1;
+            longest = longest.max(brick.now() - before);
+            assert!(brick.now() - before <= wait_states);
+        }
+        let allowed = (t0.elapsed().as_secs_f64() * STATES_PER_SECOND as f64) as u64;
+        // The runner's clock started a moment before `t0`.
+        assert!(
+            brick.now() <= allowed + STATES_PER_SECOND / 1000,
+            "ahead of wall time"
+        );
+    }
+    assert!(
+        longest > QUIET_SLICE_STATES,
+        "catch-up slices longer than the default: {longest}"
+    );
+}
+
 /// A host side that wakes on input (as a pty does), hands one request over
 /// at its first poll and keeps what it is given.
 struct WakingHost {
