@@ -208,12 +208,19 @@ impl Pacer {
 
     /// While the brick, now at `now`, may not run to `target`: how long to
     /// wait so that it may then run `batch` of wall time × speed past `now`
-    /// (in one catch-up slice of at most the quiet slice); at most
+    /// (in one catch-up slice of at most the quiet slice), but not past
+    /// `last` (the run's end, a save point, one catch-up slice); at most
     /// `batch`; `None` when it may run now.
-    fn wait_batched(&mut self, now: u64, target: u64, batch: Duration) -> Option<Duration> {
+    fn wait_batched(
+        &mut self,
+        now: u64,
+        target: u64,
+        last: u64,
+        batch: Duration,
+    ) -> Option<Duration> {
         self.wait_before(now, target)?;
         let ahead = self.rate().map_or(0, |r| (batch.as_secs_f64() * r) as u64);
-        let end = now.saturating_add(ahead).max(target);
+        let end = now.saturating_add(ahead).min(last).max(target);
         Some(self.wait_capped(now, end, batch).unwrap_or(Duration::ZERO))
     }
 }
@@ -490,7 +497,14 @@ impl Runner {
             self.pacer.wait_capped(now, target, LINE_SLEEP)
         } else if quiet {
             let batch = if waking { self.quiet_wait } else { QUIET_SLEEP };
-            self.pacer.wait_batched(now, target, batch)
+            // No further than one catch-up slice: a brick left further
+            // behind would be more than the lag limit behind at high speeds
+            // and rebased, one 1 ms slice per wait.
+            let last = self
+                .until
+                .unwrap_or(u64::MAX)
+                .min(now.saturating_add(limit.min(self.quiet_slice)));
+            self.pacer.wait_batched(now, target, last, batch)
         } else {
             self.pacer.wait_before(now, target)
         };

@@ -123,6 +123,41 @@ fn a_longer_quiet_wait_catches_up_in_longer_slices() {
     );
 }
 
+/// Faster than real time, a quiet link waits only until the brick may run
+/// one whole catch-up slice, so its slices are whole ones (a slice to wall
+/// time comes between when the host lags). (Waiting the
+/// whole quiet wait at ×10 left the brick more than the 1 s lag limit
+/// behind, which rebased the pacing: one 1 ms slice per wait, 4 ms emulated
+/// a second; at ×50 already with the 50 ms wait.)
+#[test]
+fn a_quiet_link_faster_than_real_time_runs_whole_catch_up_slices() {
+    use rcx_link::session::{QUIET_SLEEP_UNWATCHED, QUIET_SLEEP_WAKING, QUIET_STATES};
+    for (speed, wait) in [(10.0, QUIET_SLEEP_UNWATCHED), (50.0, QUIET_SLEEP_WAKING)] {
+        let mut brick = FakeBrick::new();
+        let opts = RunOptions {
+            speed: Speed::Times(speed),
+            ..RunOptions::default()
+        };
+        let mut runner = Runner::new(opts, 0, &NoTransport);
+        runner.set_quiet_wait(wait);
+        let slice = ((wait.as_secs_f64() * STATES_PER_SECOND as f64) as u64)
+            .max(rcx_link::session::QUIET_SLICE_STATES);
+        while brick.now() < QUIET_STATES {
+            runner.step(&mut brick, &mut NoTransport).expect("step");
+        }
+        let (mut ran, mut whole) = (0, 0);
+        while ran < 8 {
+            let before = brick.now();
+            if runner.step(&mut brick, &mut NoTransport).expect("step") == Step::Ran {
+                ran += 1;
+                assert!(brick.now() - before <= slice);
+                whole += usize::from(brick.now() - before == slice);
+            }
+        }
+        assert!(whole >= 4, "×{speed}: {whole} of 8 quiet slices whole");
+    }
+}
+
 /// A host side that wakes on input (as a pty does), hands one request over
 /// at its first poll and keeps what it is given.
 struct WakingHost {
