@@ -590,7 +590,17 @@ impl Runner {
         // Bounded: at most the room left in the medium's host queue is read
         // (a full queue leaves the bytes in the writer: back-pressure); the
         // queued bytes go on the air from `step_by`, slice by slice.
-        let chunks = crate::transport::feed_host(&mut self.link.medium, transport)?;
+        // Read at once when they came (a pty ends its waits on a byte), the
+        // bytes go on the air at the state wall time allows now, not at
+        // the brick's state if it is a little behind (up to a slice, a
+        // quiet catch-up): a reply never beats the line.
+        let now = brick.now();
+        let not_before = self
+            .pacer
+            .allowed()
+            .filter(|&a| transport.wakes_on_input() && a > now && a - now <= self.quiet_slice);
+        let chunks =
+            crate::transport::feed_host_from(&mut self.link.medium, transport, not_before)?;
         if chunks.is_empty() {
             return Ok(());
         }

@@ -32,7 +32,22 @@ pub fn feed_host(
     medium: &mut Medium,
     transport: &mut dyn Transport,
 ) -> Result<Vec<HostChunk>, LinkError> {
-    let chunks = transport.poll_up_to(medium.host_room())?;
+    feed_host_from(medium, transport, None)
+}
+
+/// [`feed_host`], the chunks that carry no state of their own
+/// ([`HostChunk::at`]) going on the air not before `not_before` (the
+/// state wall time allows when they were read: a brick a little behind
+/// wall time does not hear them earlier than they came).
+pub fn feed_host_from(
+    medium: &mut Medium,
+    transport: &mut dyn Transport,
+    not_before: Option<u64>,
+) -> Result<Vec<HostChunk>, LinkError> {
+    let mut chunks = transport.poll_up_to(medium.host_room())?;
+    for c in chunks.iter_mut().filter(|c| c.at.is_none()) {
+        c.at = not_before;
+    }
     // Departures first: the transport already discarded a flooding
     // writer's unread rest, so what this poll read is another writer's.
     for source in transport.departed() {
