@@ -6,7 +6,8 @@
 //! A front end (rcx-emu's `Session`) calls [`Runner::step`] in its own loop,
 //! between commands and event output; [`run`] is that loop for a bare
 //! [`Brick`] (tests, tools). Each step either runs one slice or waits at most
-//! [`MAX_SLEEP`] of wall time ([`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`]
+//! [`MAX_SLEEP`] of wall time ([`LINE_SLEEP`] on a transport that wakes on
+//! input; [`QUIET_SLEEP`], [`QUIET_SLEEP_WAKING`] or [`QUIET_SLEEP_UNWATCHED`]
 //! while no host byte and no brick frame came for [`QUIET_STATES`]), so a
 //! caller polls its stop flag at least that often at any speed. Waits go through
 //! [`Transport::wait_input`], which a pty ends as soon as a tool writes.
@@ -49,18 +50,36 @@ pub const QUIET_SLEEP: Duration = Duration::from_millis(10);
 /// and the guest's memory are cold again), so fewer of them is most of
 /// what an idle brick at `--speed 1` costs.
 pub const QUIET_SLEEP_WAKING: Duration = Duration::from_millis(50);
+/// [`QUIET_SLEEP_WAKING`] when nobody watches the brick (no terminal, no
+/// web face: [`Runner::set_quiet_wait`]): what a longer wait delays is then
+/// only a frame the brick sends on its own after a quiet stretch, and the
+/// `--events` lines. An idle brickOS at `--speed 1` wakes 4 times a second
+/// instead of 20; each wake-up runs the brick at well under its warm speed
+/// (docs/cpu.md, "Issue 9, fifth pass").
+pub const QUIET_SLEEP_UNWATCHED: Duration = Duration::from_millis(250);
 /// The link is quiet when no host byte was read and the brick sent no
 /// frame for this many states (250 ms): then waits may be [`QUIET_SLEEP`]
 /// long. The first host byte after a quiet stretch is read at most that late
 /// (at once from a transport that wakes on input, [`Transport::wait_input`]);
 /// from then on every slice is paced again.
 pub const QUIET_STATES: u64 = STATES_PER_SECOND / 4;
-/// Longest slice while the link is quiet: 50 ms of emulated time. The
+/// Longest slice while the link is quiet: 50 ms of emulated time (the
+/// quiet wait's worth at real time when [`Runner::set_quiet_wait`] made it
+/// longer). The
 /// catch-up after a quiet wait is one slice of up to this instead of one
 /// 1 ms slice per millisecond (the brick runs the same states either way:
 /// nothing is queued for it, and whatever it sends is due to the host in
 /// the same wall-clock instant).
 pub const QUIET_SLICE_STATES: u64 = STATES_PER_SECOND / 20;
+/// Longest slice while a link with traffic is paced on a transport that
+/// wakes on input: one frame of the brick's line (4.58 ms at 2400 8O1), at
+/// most 5 ms. A frame the brick starts within a slice ends no earlier than
+/// the slice, so it is known before it is due, and the slice after ends
+/// where it is due (docs/ir-link.md §4).
+pub const LINE_SLICE_MAX_STATES: u64 = 5 * STATES_PER_SECOND / 1000;
+/// Longest wait inside one step on such a link: [`LINE_SLICE_MAX_STATES`]
+/// of wall time (a host byte ends it at once).
+pub const LINE_SLEEP: Duration = Duration::from_millis(5);
 /// At `--speed max`, poll the transport at most this often (wall time).
 const MAX_SPEED_POLL: Duration = Duration::from_micros(500);
 /// How far a brick may run past the state it was asked to run to (the
@@ -189,12 +208,19 @@ impl Pacer {
 
     /// While the brick, now at `now`, may not run to `target`: how long to
     /// wait so that it may then run `batch` of wall time × speed past `now`
-    /// (in one catch-up slice of at most [`QUIET_SLICE_STATES`]); at most
+    /// (in one catch-up slice of at most the quiet slice), but not past
+    /// `last` (the run's end, a save point, one catch-up slice); at most
     /// `batch`; `None` when it may run now.
-    fn wait_batched(&mut self, now: u64, target: u64, batch: Duration) -> Option<Duration> {
+    fn wait_batched(
+        &mut self,
+        now: u64,
+        target: u64,
+        last: u64,
+        batch: Duration,
+    ) -> Option<Duration> {
         self.wait_before(now, target)?;
         let ahead = self.rate().map_or(0, |r| (batch.as_secs_f64() * r) as u64);
-        let end = now.saturating_add(ahead).max(target);
+        let end = now.saturating_add(ahead).min(last).max(target);
         Some(self.wait_capped(now, end, batch).unwrap_or(Duration::ZERO))
     }
 }
@@ -252,8 +278,8 @@ pub enum Step {
     Ran,
     /// Emulated time is ahead of wall time × speed, or the brick reached
     /// what its room's peers allow ([`Transport::horizon`]): it waited
-    /// (≤ [`MAX_SLEEP`], ≤ [`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`] while
-    /// the link is quiet).
+    /// (≤ [`MAX_SLEEP`] or [`LINE_SLEEP`]; while the link is quiet ≤
+    /// [`QUIET_SLEEP`] or the quiet wait, [`Runner::set_quiet_wait`]).
     Waited,
     /// The brick reached `until`; nothing ran.
     Done,
@@ -272,6 +298,14 @@ pub struct Runner {
     wall_start: Instant,
     /// State of the last link activity (a host byte read, a brick frame sent).
     last_active: u64,
+    /// The quiet wait on a transport that wakes on input
+    /// ([`QUIET_SLEEP_WAKING`] unless [`Runner::set_quiet_wait`] changed it).
+    quiet_wait: Duration,
+    /// The longest catch-up slice after a quiet wait: the wait's worth of
+    /// states at real time, at least [`QUIET_SLICE_STATES`].
+    quiet_slice: u64,
+    /// The last wait ended before its timeout (a host byte, an open, a signal).
+    woken: bool,
 }
 
 impl Runner {
@@ -293,7 +327,20 @@ impl Runner {
             first_state,
             wall_start,
             last_active: first_state,
+            quiet_wait: QUIET_SLEEP_WAKING,
+            quiet_slice: QUIET_SLICE_STATES,
+            woken: false,
         }
+    }
+
+    /// Wait this long while the link is quiet on a transport that wakes on
+    /// input ([`QUIET_SLEEP_WAKING`] by default, [`QUIET_SLEEP_UNWATCHED`]
+    /// when no front end shows the brick), catching up in slices of up to
+    /// that much emulated time at real time.
+    pub fn set_quiet_wait(&mut self, wait: Duration) {
+        self.quiet_wait = wait.max(Duration::from_millis(1));
+        let states = (self.quiet_wait.as_secs_f64() * STATES_PER_SECOND as f64) as u64;
+        self.quiet_slice = states.max(QUIET_SLICE_STATES);
     }
 
     /// The link (medium, progress, decoded packets).
@@ -342,7 +389,8 @@ impl Runner {
     }
 
     /// One slice, or one bounded wait: never blocks longer than [`MAX_SLEEP`]
-    /// ([`QUIET_SLEEP`] or [`QUIET_SLEEP_WAKING`] while the link is quiet).
+    /// ([`LINE_SLEEP`] on a transport that wakes on input; [`QUIET_SLEEP`]
+    /// or the quiet wait, [`Runner::set_quiet_wait`], while the link is quiet).
     pub fn step(
         &mut self,
         brick: &mut dyn Brick,
@@ -353,7 +401,7 @@ impl Runner {
 
     /// [`Runner::step`], running at most `limit` states (a save point ahead):
     /// one slice, or while the link is quiet one catch-up slice of up to
-    /// [`QUIET_SLICE_STATES`].
+    /// [`QUIET_SLICE_STATES`] (longer with a longer quiet wait).
     pub fn step_within(
         &mut self,
         brick: &mut dyn Brick,
@@ -376,7 +424,9 @@ impl Runner {
     }
 
     /// One slice of `slice` states, which while the link is quiet may grow
-    /// to what wall time allows, up to [`QUIET_SLICE_STATES`] and `limit`.
+    /// to what wall time allows, up to the quiet slice and `limit`; with
+    /// traffic on a transport that wakes on input, one frame of the line
+    /// ([`LINE_SLICE_MAX_STATES`]), ending where the next byte is due.
     fn step_inner(
         &mut self,
         brick: &mut dyn Brick,
@@ -408,16 +458,53 @@ impl Runner {
         // A timed room is never quiet: its peers wait on every slice.
         let quiet = paced && horizon.is_none() && self.quiet(now);
         let waking = transport.wakes_on_input();
-        let wait = if !paced {
-            self.pacer.rebase(target);
+        let woken = std::mem::take(&mut self.woken);
+        // Traffic, paced, on a transport whose waits a host byte ends: one
+        // frame of the brick's line per slice, ending where the next byte
+        // is due to the host, instead of 1 ms slices. A frame the brick
+        // starts in a slice ends at or after the slice's end, so it is handed
+        // over at its end as before (or earlier: not up to a slice late).
+        let framed = paced
+            && !quiet
+            && waking
+            && horizon.is_none()
+            && matches!(self.pacer.speed(), Speed::Times(_));
+        let mut to_wall = false;
+        if framed {
+            let frame = brick.line().frame_states().clamp(1, LINE_SLICE_MAX_STATES);
+            target = now.saturating_add(frame.max(slice).min(limit));
+            if let Some(u) = self.until {
+                target = target.min(u);
+            }
+            if let Some(due) = self.link.medium.next_due().filter(|&d| d > now) {
+                target = target.min(due);
+            }
+            // A wait a host byte ended: run to wall time first, then read
+            // it (next step), so it is stamped with the state it came at.
+            if let Some(allowed) = self.pacer.allowed().filter(|&a| woken && a > now) {
+                if allowed < target {
+                    target = allowed;
+                    to_wall = true;
+                }
+            }
+        }
+        let wait = if !paced || to_wall {
+            if !paced {
+                self.pacer.rebase(target);
+            }
             None
+        } else if framed {
+            self.pacer.wait_capped(now, target, LINE_SLEEP)
         } else if quiet {
-            let batch = if waking {
-                QUIET_SLEEP_WAKING
-            } else {
-                QUIET_SLEEP
-            };
-            self.pacer.wait_batched(now, target, batch)
+            let batch = if waking { self.quiet_wait } else { QUIET_SLEEP };
+            // No further than one catch-up slice: a brick left further
+            // behind would be more than the lag limit behind at high speeds
+            // and rebased, one 1 ms slice per wait.
+            let last = self
+                .until
+                .unwrap_or(u64::MAX)
+                .min(now.saturating_add(limit.min(self.quiet_slice)));
+            self.pacer.wait_batched(now, target, last, batch)
         } else {
             self.pacer.wait_before(now, target)
         };
@@ -430,7 +517,9 @@ impl Runner {
                     .wait_before(now, target)
                     .unwrap_or(Duration::ZERO);
             }
+            let asleep = Instant::now();
             transport.wait_input(wait);
+            self.woken = asleep.elapsed() < wait;
             return Ok(Step::Waited);
         }
         // A quiet brick a little behind wall time (a wait that a host byte
@@ -445,9 +534,9 @@ impl Runner {
             && self
                 .pacer
                 .allowed()
-                .is_some_and(|a| a.saturating_sub(now) <= QUIET_SLICE_STATES);
+                .is_some_and(|a| a.saturating_sub(now) <= self.quiet_slice);
         let poll_due = match (self.pacer.speed(), self.last_poll) {
-            _ if catch_up => false,
+            _ if catch_up || to_wall => false,
             // Timed bytes must reach the medium before the brick runs past them.
             _ if horizon.is_some() => true,
             (Speed::Times(_), _) | (_, None) => true,
@@ -460,7 +549,7 @@ impl Runner {
         if quiet && self.quiet(now) {
             // Still nothing from the host: catch up in one slice, as far as
             // wall time allows (never ahead of it).
-            let mut end = now.saturating_add(slice.max(QUIET_SLICE_STATES).min(limit));
+            let mut end = now.saturating_add(slice.max(self.quiet_slice).min(limit));
             if let Some(u) = self.until {
                 end = end.min(u);
             }
@@ -476,6 +565,12 @@ impl Runner {
             None => target,
         };
         let frames = self.link.medium.pump(brick, pump_to);
+        if framed {
+            // The echo of a host byte just put on the air is due when it ends.
+            if let Some(due) = self.link.medium.next_due().filter(|&d| d > now) {
+                target = target.min(due);
+            }
+        }
         self.link.summary.host_bytes += frames.len() as u64;
         let brick_bytes = self.link.summary.brick_bytes;
         brick.run_until(target);
@@ -495,7 +590,17 @@ impl Runner {
         // Bounded: at most the room left in the medium's host queue is read
         // (a full queue leaves the bytes in the writer: back-pressure); the
         // queued bytes go on the air from `step_by`, slice by slice.
-        let chunks = crate::transport::feed_host(&mut self.link.medium, transport)?;
+        // Read at once when they came (a pty ends its waits on a byte), the
+        // bytes go on the air at the state wall time allows now, not at
+        // the brick's state if it is a little behind (up to a slice, a
+        // quiet catch-up): a reply never beats the line.
+        let now = brick.now();
+        let not_before = self
+            .pacer
+            .allowed()
+            .filter(|&a| transport.wakes_on_input() && a > now && a - now <= self.quiet_slice);
+        let chunks =
+            crate::transport::feed_host_from(&mut self.link.medium, transport, not_before)?;
         if chunks.is_empty() {
             return Ok(());
         }

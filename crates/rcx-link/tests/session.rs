@@ -88,6 +88,147 @@ fn a_quiet_link_catches_up_in_one_slice_within_the_limit() {
     }
 }
 
+/// With a longer quiet wait (`set_quiet_wait`: rcx-emu's when no front end
+/// shows the brick), a quiet link catches up in slices of that wait's
+/// worth: longer than the default quiet slice, never longer than the wait,
+/// never ahead of wall time.
+#[test]
+fn a_longer_quiet_wait_catches_up_in_longer_slices() {
+    use rcx_link::session::{QUIET_SLEEP_UNWATCHED, QUIET_SLICE_STATES, QUIET_STATES};
+    let (mut brick, mut runner) = real_time_runner();
+    runner.set_quiet_wait(QUIET_SLEEP_UNWATCHED);
+    let wait_states = (QUIET_SLEEP_UNWATCHED.as_secs_f64() * STATES_PER_SECOND as f64) as u64;
+    let t0 = Instant::now();
+    while brick.now() < QUIET_STATES {
+        runner.step(&mut brick, &mut NoTransport).expect("step");
+    }
+    let (mut ran, mut longest) = (0, 0);
+    while ran < 4 {
+        let before = brick.now();
+        if runner.step(&mut brick, &mut NoTransport).expect("step") == Step::Ran {
+            ran += 1;
+            longest = longest.max(brick.now() - before);
+            assert!(brick.now() - before <= wait_states);
+        }
+        let allowed = (t0.elapsed().as_secs_f64() * STATES_PER_SECOND as f64) as u64;
+        // The runner's clock started a moment before `t0`.
+        assert!(
+            brick.now() <= allowed + STATES_PER_SECOND / 1000,
+            "ahead of wall time"
+        );
+    }
+    assert!(
+        longest > QUIET_SLICE_STATES,
+        "catch-up slices longer than the default: {longest}"
+    );
+}
+
+/// Faster than real time, a quiet link waits only until the brick may run
+/// one whole catch-up slice, so its slices are whole ones (a slice to wall
+/// time comes between when the host lags). (Waiting the
+/// whole quiet wait at ×10 left the brick more than the 1 s lag limit
+/// behind, which rebased the pacing: one 1 ms slice per wait, 4 ms emulated
+/// a second; at ×50 already with the 50 ms wait.)
+#[test]
+fn a_quiet_link_faster_than_real_time_runs_whole_catch_up_slices() {
+    use rcx_link::session::{QUIET_SLEEP_UNWATCHED, QUIET_SLEEP_WAKING, QUIET_STATES};
+    for (speed, wait) in [(10.0, QUIET_SLEEP_UNWATCHED), (50.0, QUIET_SLEEP_WAKING)] {
+        let mut brick = FakeBrick::new();
+        let opts = RunOptions {
+            speed: Speed::Times(speed),
+            ..RunOptions::default()
+        };
+        let mut runner = Runner::new(opts, 0, &NoTransport);
+        runner.set_quiet_wait(wait);
+        let slice = ((wait.as_secs_f64() * STATES_PER_SECOND as f64) as u64)
+            .max(rcx_link::session::QUIET_SLICE_STATES);
+        while brick.now() < QUIET_STATES {
+            runner.step(&mut brick, &mut NoTransport).expect("step");
+        }
+        let (mut ran, mut whole) = (0, 0);
+        while ran < 8 {
+            let before = brick.now();
+            if runner.step(&mut brick, &mut NoTransport).expect("step") == Step::Ran {
+                ran += 1;
+                assert!(brick.now() - before <= slice);
+                whole += usize::from(brick.now() - before == slice);
+            }
+        }
+        assert!(whole >= 4, "×{speed}: {whole} of 8 quiet slices whole");
+    }
+}
+
+/// A host side that wakes on input (as a pty does), hands one request over
+/// at its first poll and keeps what it is given.
+struct WakingHost {
+    request: Vec<u8>,
+    delivered: Vec<rcx_link::medium::Delivery>,
+}
+
+impl Transport for WakingHost {
+    fn poll_up_to(&mut self, max: usize) -> Result<Vec<HostChunk>, rcx_link::LinkError> {
+        if self.request.is_empty() || max == 0 {
+            return Ok(Vec::new());
+        }
+        Ok(vec![HostChunk {
+            at: None,
+            source: 0,
+            baud: None,
+            bytes: std::mem::take(&mut self.request),
+        }])
+    }
+    fn wakes_on_input(&self) -> bool {
+        true
+    }
+    fn send(
+        &mut self,
+        _bytes: &[u8],
+        _audience: rcx_link::Audience,
+    ) -> Result<(), rcx_link::LinkError> {
+        Ok(())
+    }
+    fn deliver(&mut self, due: &[rcx_link::medium::Delivery]) -> Result<(), rcx_link::LinkError> {
+        self.delivered.extend_from_slice(due);
+        Ok(())
+    }
+    fn host_baud(&mut self) -> Option<u32> {
+        None
+    }
+    fn describe(&self) -> String {
+        "waking".into()
+    }
+}
+
+/// While a tool talks on a transport that wakes on input, slices are a
+/// frame of the line long and end where the next byte is due: every echo
+/// and reply byte is handed over in the step whose slice ends at its frame's
+/// end (not up to a slice later), in far fewer slices than one a millisecond.
+#[test]
+fn a_talking_link_runs_frame_slices_that_end_where_bytes_are_due() {
+    let (mut brick, mut runner) = real_time_runner();
+    let mut host = WakingHost {
+        request: encode_slow(0x10, &[]),
+        delivered: Vec::new(),
+    };
+    let (mut ran, mut seen) = (0, 0);
+    // 7 echo and 7 reply bytes.
+    while host.delivered.len() < 14 {
+        assert!(brick.now() < STATES_PER_SECOND, "no reply within 1 s");
+        if runner.step(&mut brick, &mut host).expect("step") == Step::Ran {
+            ran += 1;
+        }
+        for d in &host.delivered[seen..] {
+            assert_eq!(d.at, brick.now(), "byte {:#04x} handed over late", d.byte);
+        }
+        seen = host.delivered.len();
+    }
+    let exchange_ms = brick.now() / (STATES_PER_SECOND / 1000);
+    assert!(
+        ran < exchange_ms / 2,
+        "{ran} slices for an exchange of {exchange_ms} ms"
+    );
+}
+
 #[test]
 fn emulated_time_never_runs_ahead_of_wall_time() {
     let mut brick = FakeBrick::new();
