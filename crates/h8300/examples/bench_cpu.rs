@@ -1,7 +1,8 @@
 //! CPU throughput benchmark: a tight loop of common instructions (mov, add,
 //! cmp, bne, mov @rn+, bit ops, jsr/rts) run from a FlatBus with logging off.
 //!
-//! `cargo run -p h8300 --release --example bench_cpu [instructions]`
+//! `cargo run -p h8300 --release --example bench_cpu [instructions]`; with
+//! `--features jit` it also times `Cpu::run_jit` (third loop, "jit").
 
 use std::time::Instant;
 
@@ -45,9 +46,36 @@ fn main() {
     if only != "run" {
         bench_step(&mut cpu, &mut bus, count);
     }
-    if only != "step" {
+    if only != "step" && only != "jit" {
         bench_run(&mut cpu, &mut bus, count);
     }
+    #[cfg(feature = "jit")]
+    if only.is_empty() || only == "jit" {
+        bench_jit(&mut cpu, &mut bus, count);
+    }
+}
+
+/// [`bench_run`] through the JIT: the same slices, the bus told the deadline.
+#[cfg(feature = "jit")]
+fn bench_jit(cpu: &mut Cpu, bus: &mut FlatBus, count: u64) {
+    const SLICE: u64 = 100_000;
+    let mut jit = h8300::jit::Jit::new();
+    cpu.jump(bus, ORG);
+    bus.states = 0;
+    let start = Instant::now();
+    let cpu0 = cpu_seconds();
+    let mut done = 0u64;
+    while done < count {
+        let deadline = bus.states + SLICE;
+        bus.deadline = deadline;
+        let (n, out) = cpu.run_jit(bus, &mut jit, |b, _| b.states < deadline);
+        assert_eq!(out, Outcome::Executed);
+        done += n;
+    }
+    let secs = start.elapsed().as_secs_f64();
+    let cpu = cpu_seconds() - cpu0;
+    report("Cpu::run_jit", done, bus.states, secs, cpu);
+    println!("  {:?}", jit.stats());
 }
 
 fn bench_step(cpu: &mut Cpu, bus: &mut FlatBus, count: u64) {

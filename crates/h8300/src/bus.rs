@@ -41,4 +41,70 @@ pub trait Bus {
     fn odd_address(&mut self, addr: u16, kind: AccessKind) {
         let _ = (addr, kind);
     }
+
+    // ---- the JIT's questions (feature `jit`; docs/cpu.md, "Issue 9, JIT
+    // prototype"). A bus that answers `run_budget` with more than 0 lets
+    // `Cpu::run_jit` run compiled blocks, which make no bus call per fetch.
+    // It must then answer `fetch_cost` and `code_peek`, remember the words
+    // `watch_code` names, and report a write to any of them (or a change of
+    // what a fetch costs) through `code_dirty`/`take_code_dirty`. The
+    // defaults compile nothing: every instruction goes through the bus.
+
+    /// States the owner lets the run go on for from now (its deadline minus
+    /// the current state), 0 when it must stop. A data access may lower it.
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn run_budget(&self) -> u64 {
+        0
+    }
+
+    /// The states an instruction fetch at even `addr` costs, when that
+    /// fetch is plain memory (no side effect, a cost that changes only with
+    /// a change `take_code_dirty` reports); `None` otherwise.
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn fetch_cost(&mut self, addr: u16) -> Option<u8> {
+        let _ = addr;
+        None
+    }
+
+    /// The word at even `addr`, without time or side effects (asked only
+    /// where `fetch_cost` answers `Some`).
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn code_peek(&mut self, addr: u16) -> u16 {
+        let _ = addr;
+        0
+    }
+
+    /// Report a later write to the word at even `addr` through `take_code_dirty`.
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn watch_code(&mut self, addr: u16) {
+        let _ = addr;
+    }
+
+    /// Whether a watched word was written (or fetch costs changed) since
+    /// the last `take_code_dirty`, without forgetting it.
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn code_dirty(&self) -> bool {
+        false
+    }
+
+    /// [`Bus::code_dirty`], and when true forget it and every watch.
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn take_code_dirty(&mut self) -> bool {
+        false
+    }
+
+    /// Compiled code of the instruction at `pc` is about to make a bus
+    /// access (for an owner that reports the PC of faults: `cont` of
+    /// `Cpu::run_jit` is not asked inside a block).
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn instruction_start(&mut self, pc: u16) {
+        let _ = pc;
+    }
 }

@@ -11,6 +11,8 @@
 mod bus;
 pub mod disasm;
 mod exec;
+#[cfg(feature = "jit")]
+pub mod jit;
 pub mod table;
 pub mod testbus;
 

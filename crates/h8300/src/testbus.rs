@@ -39,6 +39,15 @@ pub struct FlatBus {
     pub byte_cost: u64,
     /// States per word access (any kind).
     pub word_cost: u64,
+    /// The state the owner's run stops at, for [`Bus::run_budget`] (the
+    /// JIT runs nothing while it is 0, the default).
+    #[cfg(feature = "jit")]
+    pub deadline: u64,
+    /// Words compiled code depends on, and whether one was written.
+    #[cfg(feature = "jit")]
+    watch: crate::jit::CodeWatch,
+    #[cfg(feature = "jit")]
+    code_dirty: bool,
 }
 
 impl std::fmt::Debug for FlatBus {
@@ -69,6 +78,12 @@ impl FlatBus {
             logging: true,
             byte_cost: 2,
             word_cost: 2,
+            #[cfg(feature = "jit")]
+            deadline: 0,
+            #[cfg(feature = "jit")]
+            watch: crate::jit::CodeWatch::default(),
+            #[cfg(feature = "jit")]
+            code_dirty: false,
         }
     }
 
@@ -84,6 +99,8 @@ impl FlatBus {
     /// Copy `bytes` into memory at `addr` (wrapping at 0x10000).
     pub fn load(&mut self, addr: u16, bytes: &[u8]) {
         for (i, b) in bytes.iter().enumerate() {
+            #[cfg(feature = "jit")]
+            self.code_write(addr.wrapping_add(i as u16));
             self.mem[addr.wrapping_add(i as u16) as usize] = *b;
         }
     }
@@ -105,6 +122,11 @@ impl FlatBus {
 
     /// Write a big-endian word without charging states.
     pub fn poke16(&mut self, addr: u16, v: u16) {
+        #[cfg(feature = "jit")]
+        {
+            self.code_write(addr);
+            self.code_write(addr.wrapping_add(1));
+        }
         let [h, l] = v.to_be_bytes();
         self.mem[addr as usize] = h;
         self.mem[addr.wrapping_add(1) as usize] = l;
@@ -124,6 +146,8 @@ impl Bus for FlatBus {
 
     #[inline(always)]
     fn write8(&mut self, addr: u16, value: u8) {
+        #[cfg(feature = "jit")]
+        self.code_write(addr);
         self.mem[addr as usize] = value;
         self.states += self.byte_cost;
         if self.logging {
@@ -145,6 +169,8 @@ impl Bus for FlatBus {
 
     #[inline(always)]
     fn write16(&mut self, addr: u16, value: u16, kind: AccessKind) {
+        #[cfg(feature = "jit")]
+        self.code_write(addr);
         let i = usize::from(addr & 0xFFFE);
         [self.mem[i], self.mem[i + 1]] = value.to_be_bytes();
         self.states += self.word_cost;
@@ -164,6 +190,56 @@ impl Bus for FlatBus {
         self.states += u64::from(states);
         if self.logging {
             self.log.push(Access::Internal(states));
+        }
+    }
+
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn run_budget(&self) -> u64 {
+        self.deadline.saturating_sub(self.states)
+    }
+
+    /// Every fetch is plain memory at `word_cost` states (at most 255).
+    #[cfg(feature = "jit")]
+    fn fetch_cost(&mut self, _addr: u16) -> Option<u8> {
+        u8::try_from(self.word_cost).ok()
+    }
+
+    #[cfg(feature = "jit")]
+    fn code_peek(&mut self, addr: u16) -> u16 {
+        self.peek16(addr & 0xFFFE)
+    }
+
+    #[cfg(feature = "jit")]
+    fn watch_code(&mut self, addr: u16) {
+        self.watch.set(addr);
+    }
+
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn code_dirty(&self) -> bool {
+        self.code_dirty
+    }
+
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn take_code_dirty(&mut self) -> bool {
+        if self.code_dirty {
+            self.code_dirty = false;
+            self.watch.clear();
+            return true;
+        }
+        false
+    }
+}
+
+#[cfg(feature = "jit")]
+impl FlatBus {
+    /// A write to `addr` is about to be made: compiled code of a watched word is stale.
+    #[inline(always)]
+    fn code_write(&mut self, addr: u16) {
+        if self.watch.hit(addr) {
+            self.code_dirty = true;
         }
     }
 }

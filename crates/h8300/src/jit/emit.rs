@@ -1,0 +1,930 @@
+//! Cranelift code for one [`Block`]: the instructions' effects in the order
+//! and with the bus cycles of `exec.rs`, R0–R7 and H, N, Z, V, C in SSA
+//! variables (the unused flag computations fall away), fetch and internal
+//! states added up here and charged by the next bus call.
+
+use cranelift_codegen::ir::condcodes::IntCC;
+use cranelift_codegen::ir::types::{I32, I64};
+use cranelift_codegen::ir::{AbiParam, InstBuilder, MemFlagsData, SigRef, Type, Value};
+use cranelift_codegen::Context;
+use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext, Variable};
+use cranelift_jit::JITModule;
+use cranelift_module::Module;
+
+use crate::table::{BitNum, BitOp, Op};
+use crate::Bus;
+
+use super::scan::{writes, Block, Insn, N_BRANCH, N_MULDIV, N_POSTINC};
+use super::tramp::{self, STOP};
+use super::BlockFn;
+
+/// Flag variables, in CCR bit order from the top.
+const FH: usize = 0;
+const FN: usize = 1;
+const FZ: usize = 2;
+const FV: usize = 3;
+const FC: usize = 4;
+/// CCR bit of each flag variable.
+const FLAG_SHIFT: [i64; 5] = [5, 3, 2, 1, 0];
+/// The CCR bits no compiled instruction changes (I, UI, U).
+const CCR_KEPT: i64 = 0xD0;
+/// Base of the `@aa:8` page.
+const ABS8_PAGE: i64 = 0xFF00;
+
+/// Compile `blk` for bus type `B`; `None` if Cranelift fails (the block is
+/// then interpreted).
+pub(super) fn compile<B: Bus>(
+    module: &mut JITModule,
+    ctx: &mut Context,
+    fctx: &mut FunctionBuilderContext,
+    blk: &Block,
+) -> Option<BlockFn> {
+    module.clear_context(ctx);
+    let ptr = module.target_config().pointer_type();
+    let mut sig = module.make_signature();
+    sig.params.extend([AbiParam::new(ptr); 3]);
+    sig.returns.push(AbiParam::new(I64));
+    ctx.func.signature = sig.clone();
+    let id = module.declare_anonymous_function(&sig).ok()?;
+    let tsig = |n: usize| {
+        let mut s = module.make_signature();
+        s.params.push(AbiParam::new(ptr));
+        s.params.extend(std::iter::repeat_n(AbiParam::new(I32), n));
+        s.returns.push(AbiParam::new(I32));
+        s
+    };
+    let (s3, s4, s5) = (tsig(3), tsig(4), tsig(5));
+    {
+        let mut b = FunctionBuilder::new(&mut ctx.func, fctx);
+        let sigs = [
+            b.import_signature(s3),
+            b.import_signature(s4),
+            b.import_signature(s5),
+        ];
+        let mut em = Em::new(&mut b, ptr, sigs);
+        em.fns = [
+            tramp::read8::<B> as *const () as i64,
+            tramp::write8::<B> as *const () as i64,
+            tramp::read16::<B> as *const () as i64,
+            tramp::write16::<B> as *const () as i64,
+            tramp::fetch::<B> as *const () as i64,
+        ];
+        em.block(blk);
+        b.seal_all_blocks();
+        b.finalize(module.target_config());
+    }
+    let ok = module.define_function(id, ctx).is_ok();
+    module.clear_context(ctx);
+    if !ok {
+        return None;
+    }
+    module.finalize_definitions().ok()?;
+    let p = module.get_finalized_function(id);
+    // SAFETY: `p` is the entry of a function compiled with the signature
+    // `(ptr, ptr, ptr) -> i64` in the host's C calling convention.
+    Some(unsafe { std::mem::transmute::<*const u8, BlockFn>(p) })
+}
+
+/// Trampoline indices in `Em::fns`.
+const T_READ8: usize = 0;
+const T_WRITE8: usize = 1;
+const T_READ16: usize = 2;
+const T_WRITE16: usize = 3;
+const T_FETCH: usize = 4;
+
+struct Em<'a, 'b> {
+    b: &'a mut FunctionBuilder<'b>,
+    ptr: Type,
+    /// Signatures of trampolines with 3, 4 and 5 `i32` arguments after the bus.
+    sigs: [SigRef; 3],
+    fns: [i64; 5],
+    r: [Variable; 8],
+    f: [Variable; 5],
+    bus: Value,
+    regs: Value,
+    ccr_ptr: Value,
+    /// CCR bits kept as they came in.
+    ccr_kept: Value,
+    exit: cranelift_codegen::ir::Block,
+    /// States charged since the last bus call.
+    acc: u32,
+    /// Worst-case states from the current instruction to the block's end.
+    rest: u32,
+    pc: u16,
+    /// The current instruction's accesses asked to leave the block.
+    stop: Option<Value>,
+    /// Registers written.
+    written: u8,
+    flags_written: bool,
+}
+
+impl<'a, 'b> Em<'a, 'b> {
+    fn new(b: &'a mut FunctionBuilder<'b>, ptr: Type, sigs: [SigRef; 3]) -> Self {
+        let entry = b.create_block();
+        b.append_block_params_for_function_params(entry);
+        b.switch_to_block(entry);
+        let p = b.block_params(entry).to_vec();
+        let exit = b.create_block();
+        b.append_block_param(exit, I64);
+        let r = std::array::from_fn(|_| b.declare_var(I32));
+        let f = std::array::from_fn(|_| b.declare_var(I32));
+        for (i, v) in r.iter().enumerate() {
+            let x = b
+                .ins()
+                .uload16(I32, MemFlagsData::trusted(), p[0], 2 * i as i32);
+            b.def_var(*v, x);
+        }
+        let ccr = b.ins().uload8(I32, MemFlagsData::trusted(), p[1], 0);
+        for (i, v) in f.iter().enumerate() {
+            let s = b.ins().ushr_imm_u(ccr, FLAG_SHIFT[i]);
+            let x = b.ins().band_imm_u(s, 1);
+            b.def_var(*v, x);
+        }
+        let ccr_kept = b.ins().band_imm_u(ccr, CCR_KEPT);
+        Em {
+            b,
+            ptr,
+            sigs,
+            fns: [0; 5],
+            r,
+            f,
+            bus: p[2],
+            regs: p[0],
+            ccr_ptr: p[1],
+            ccr_kept,
+            exit,
+            acc: 0,
+            rest: 0,
+            pc: 0,
+            stop: None,
+            written: 0,
+            flags_written: false,
+        }
+    }
+
+    // ---- values ----
+
+    fn k(&mut self, v: i64) -> Value {
+        self.b.ins().iconst(I32, v & 0xFFFF_FFFF)
+    }
+
+    fn reg(&mut self, i: u16) -> Value {
+        self.b.use_var(self.r[usize::from(i & 7)])
+    }
+
+    fn set_reg(&mut self, i: u16, v: Value) {
+        self.written |= 1 << (i & 7);
+        self.b.def_var(self.r[usize::from(i & 7)], v);
+    }
+
+    /// Byte register `n` (0–7 high, 8–F low).
+    fn r8(&mut self, n: u16) -> Value {
+        let w = self.reg(n);
+        if n & 8 != 0 {
+            self.b.ins().band_imm_u(w, 0xFF)
+        } else {
+            self.b.ins().ushr_imm_u(w, 8)
+        }
+    }
+
+    /// Write byte register `n`; `v` is 0–0xFF.
+    fn set_r8(&mut self, n: u16, v: Value) {
+        let w = self.reg(n);
+        let nw = if n & 8 != 0 {
+            let h = self.b.ins().band_imm_u(w, 0xFF00);
+            self.b.ins().bor(h, v)
+        } else {
+            let l = self.b.ins().band_imm_u(w, 0xFF);
+            let h = self.b.ins().ishl_imm_u(v, 8);
+            self.b.ins().bor(l, h)
+        };
+        self.set_reg(n, nw);
+    }
+
+    fn flag(&mut self, f: usize) -> Value {
+        self.b.use_var(self.f[f])
+    }
+
+    fn set_flag(&mut self, f: usize, v: Value) {
+        self.flags_written = true;
+        self.b.def_var(self.f[f], v);
+    }
+
+    fn set_flag_k(&mut self, f: usize, v: i64) {
+        let x = self.k(v);
+        self.set_flag(f, x);
+    }
+
+    /// 1 when `x` equals `imm`, else 0.
+    fn eq(&mut self, x: Value, imm: i64) -> Value {
+        let c = self.b.ins().icmp_imm_u(IntCC::Equal, x, imm);
+        self.b.ins().uextend(I32, c)
+    }
+
+    /// Bit `n` of `x` as 0 or 1.
+    fn bit(&mut self, x: Value, n: i64) -> Value {
+        let s = self.b.ins().ushr_imm_u(x, n);
+        self.b.ins().band_imm_u(s, 1)
+    }
+
+    fn not1(&mut self, x: Value) -> Value {
+        self.b.ins().bxor_imm_u(x, 1)
+    }
+
+    fn nz8(&mut self, r: Value) {
+        let n = self.b.ins().ushr_imm_u(r, 7);
+        self.set_flag(FN, n);
+        let z = self.eq(r, 0);
+        self.set_flag(FZ, z);
+    }
+
+    fn nz16(&mut self, r: Value) {
+        let n = self.b.ins().ushr_imm_u(r, 15);
+        self.set_flag(FN, n);
+        let z = self.eq(r, 0);
+        self.set_flag(FZ, z);
+    }
+
+    /// MOV and logic flags: N, Z from the byte, V ← 0.
+    fn logic_flags8(&mut self, v: Value) {
+        self.nz8(v);
+        self.set_flag_k(FV, 0);
+    }
+
+    fn logic_flags16(&mut self, v: Value) {
+        self.nz16(v);
+        self.set_flag_k(FV, 0);
+    }
+
+    fn logic8(&mut self, rd: u16, v: Value) {
+        self.set_r8(rd, v);
+        self.logic_flags8(v);
+    }
+
+    /// CCR as the interpreter holds it.
+    fn ccr(&mut self) -> Value {
+        let mut c = self.ccr_kept;
+        for i in 0..5 {
+            let f = self.flag(i);
+            let s = self.b.ins().ishl_imm_u(f, FLAG_SHIFT[i]);
+            c = self.b.ins().bor(c, s);
+        }
+        c
+    }
+
+    // ---- arithmetic (exec.rs add8/sub8/add16/sub16) ----
+
+    /// `a + b + cin` over `bits` bits → (result, H, V, C).
+    fn add(&mut self, a: Value, b: Value, cin: Option<Value>, bits: i64) -> [Value; 4] {
+        let mut s = self.b.ins().iadd(a, b);
+        if let Some(c) = cin {
+            s = self.b.ins().iadd(s, c);
+        }
+        let mask = (1 << bits) - 1;
+        let r = self.b.ins().band_imm_u(s, mask);
+        let ab = self.b.ins().bxor(a, b);
+        let abr = self.b.ins().bxor(ab, r);
+        let h = self.bit(abr, bits - 4);
+        let nab = self.b.ins().bnot(ab);
+        let ar = self.b.ins().bxor(a, r);
+        let o = self.b.ins().band(nab, ar);
+        let v = self.bit(o, bits - 1);
+        let c = self.b.ins().ushr_imm_u(s, bits);
+        [r, h, v, c]
+    }
+
+    /// `a − b − cin` over `bits` bits → (result, H, V, C).
+    fn sub(&mut self, a: Value, b: Value, cin: Option<Value>, bits: i64) -> [Value; 4] {
+        let mut d = self.b.ins().isub(a, b);
+        if let Some(c) = cin {
+            d = self.b.ins().isub(d, c);
+        }
+        let mask = (1 << bits) - 1;
+        let r = self.b.ins().band_imm_u(d, mask);
+        let ab = self.b.ins().bxor(a, b);
+        let abr = self.b.ins().bxor(ab, r);
+        let h = self.bit(abr, bits - 4);
+        let ar = self.b.ins().bxor(a, r);
+        let o = self.b.ins().band(ab, ar);
+        let v = self.bit(o, bits - 1);
+        let c = self.bit(d, bits);
+        [r, h, v, c]
+    }
+
+    /// H, N, Z, V, C of an arithmetic result; `x` for ADDX/SUBX (Z only cleared).
+    fn arith_flags(&mut self, [r, h, v, c]: [Value; 4], bits: i64, x: bool) {
+        self.set_flag(FH, h);
+        self.set_flag(FV, v);
+        self.set_flag(FC, c);
+        let n = self.b.ins().ushr_imm_u(r, bits - 1);
+        self.set_flag(FN, n);
+        let mut z = self.eq(r, 0);
+        if x {
+            let old = self.flag(FZ);
+            z = self.b.ins().band(z, old);
+        }
+        self.set_flag(FZ, z);
+    }
+
+    // ---- bus calls ----
+
+    fn meta(&mut self) -> Value {
+        debug_assert!(self.acc < 0x1_0000 && self.rest < 0x1_0000);
+        let m = i64::from(self.acc) | (i64::from(self.rest) << 16);
+        self.acc = 0;
+        self.k(m)
+    }
+
+    fn call(&mut self, t: usize, args: &[Value]) -> Value {
+        let f = self.b.ins().iconst(self.ptr, self.fns[t]);
+        let sig = self.sigs[args.len() - 3];
+        let mut all = vec![self.bus];
+        all.extend_from_slice(args);
+        let c = self.b.ins().call_indirect(sig, f, &all);
+        self.b.inst_results(c)[0]
+    }
+
+    /// Remember the STOP bit of a data access's result.
+    fn note_stop(&mut self, res: Value) {
+        let s = self.b.ins().band_imm_u(res, i64::from(STOP));
+        self.stop = Some(match self.stop {
+            Some(p) => self.b.ins().bor(p, s),
+            None => s,
+        });
+    }
+
+    fn read8(&mut self, addr: Value) -> Value {
+        let pc = self.k(i64::from(self.pc));
+        let m = self.meta();
+        let res = self.call(T_READ8, &[addr, pc, m]);
+        self.note_stop(res);
+        self.b.ins().band_imm_u(res, 0xFF)
+    }
+
+    fn write8(&mut self, addr: Value, v: Value) {
+        let pc = self.k(i64::from(self.pc));
+        let m = self.meta();
+        let res = self.call(T_WRITE8, &[addr, v, pc, m]);
+        self.note_stop(res);
+    }
+
+    fn read16(&mut self, addr: Value, stack: bool) -> Value {
+        let pc = self.k(i64::from(self.pc));
+        let m = self.meta();
+        let s = self.k(i64::from(stack));
+        let res = self.call(T_READ16, &[addr, pc, m, s]);
+        self.note_stop(res);
+        self.b.ins().band_imm_u(res, 0xFFFF)
+    }
+
+    fn write16(&mut self, addr: Value, v: Value, stack: bool) {
+        let pc = self.k(i64::from(self.pc));
+        let m = self.meta();
+        let s = self.k(i64::from(stack));
+        let res = self.call(T_WRITE16, &[addr, v, pc, m, s]);
+        self.note_stop(res);
+    }
+
+    /// The fetch at a run-time target: the new prefetch register.
+    fn fetch(&mut self, addr: Value) -> Value {
+        let pc = self.k(i64::from(self.pc));
+        let m = self.meta();
+        self.call(T_FETCH, &[addr, pc, m])
+    }
+
+    /// Push `v`: SP −= 2, then the word at SP.
+    fn push(&mut self, v: Value) {
+        let sp = self.reg(7);
+        let s = self.b.ins().iadd_imm_s(sp, -2);
+        let s = self.b.ins().band_imm_u(s, 0xFFFF);
+        self.set_reg(7, s);
+        self.write16(s, v, true);
+    }
+
+    /// Pop a word: the word at SP, SP += 2.
+    fn pop(&mut self) -> Value {
+        let sp = self.reg(7);
+        let s = self.b.ins().iadd_imm_s(sp, 2);
+        let s = self.b.ins().band_imm_u(s, 0xFFFF);
+        self.set_reg(7, s);
+        self.read16(sp, true)
+    }
+
+    // ---- control ----
+
+    /// Leave the block with prefetch `pf` (an `i32`) after `n` instructions.
+    fn leave(&mut self, pf: Value, n: usize) {
+        let pf = self.b.ins().uextend(I64, pf);
+        let hi = ((n as i64) << 32) | (i64::from(self.acc) << 40);
+        let out = self.b.ins().bor_imm_u(pf, hi);
+        self.b.ins().jump(self.exit, &[out.into()]);
+    }
+
+    /// After instruction `n − 1` (not the last): leave when an access asked to.
+    fn check_stop(&mut self, n: usize, next: &Insn) {
+        let Some(s) = self.stop.take() else { return };
+        let out = self.b.create_block();
+        let on = self.b.create_block();
+        self.b.ins().brif(s, out, &[], on, &[]);
+        self.b.switch_to_block(out);
+        let pf = self.k((i64::from(next.pc) << 16) | i64::from(next.w1));
+        self.leave(pf, n);
+        self.b.switch_to_block(on);
+    }
+
+    fn block(&mut self, blk: &Block) {
+        let mut rest: u32 = blk.max;
+        let count = blk.insns.len();
+        let mut ended = false;
+        for (k, i) in blk.insns.iter().enumerate() {
+            self.pc = i.pc;
+            self.rest = rest;
+            rest -= i.worst;
+            self.stop = None;
+            if let Some(pf) = self.insn(i, blk) {
+                self.leave(pf, k + 1);
+                ended = true;
+                break;
+            }
+            if let Some(next) = blk.insns.get(k + 1) {
+                self.check_stop(k + 1, next);
+            }
+        }
+        if !ended {
+            let pf = self.k((i64::from(blk.end) << 16) | i64::from(blk.end_w1));
+            self.leave(pf, count);
+        }
+        // The exit: registers and CCR back to the CPU.
+        self.b.switch_to_block(self.exit);
+        let out = self.b.block_params(self.exit)[0];
+        for i in 0..8u16 {
+            if self.written & (1 << i) != 0 {
+                let v = self.reg(i);
+                self.b
+                    .ins()
+                    .istore16(MemFlagsData::trusted(), v, self.regs, 2 * i32::from(i));
+            }
+        }
+        if self.flags_written {
+            let c = self.ccr();
+            self.b
+                .ins()
+                .istore8(MemFlagsData::trusted(), c, self.ccr_ptr, 0);
+        }
+        self.b.ins().return_(&[out]);
+    }
+
+    /// Emit one instruction; a jump's new prefetch register when it ends the block.
+    fn insn(&mut self, i: &Insn, blk: &Block) -> Option<Value> {
+        let w1 = i.w1;
+        let rd = w1 & 0xF;
+        let rs = (w1 >> 4) & 0xF;
+        let rop = (w1 >> 8) & 0xF;
+        let imm = i64::from(w1 & 0xFF);
+        let next = i.pc.wrapping_add(2);
+        // Most forms: one fetch (the prefetch of the next instruction).
+        self.acc += i.c2;
+        match i.op {
+            Op::Nop => {}
+            Op::Stc => {
+                let c = self.ccr();
+                self.set_r8(rd, c);
+            }
+            Op::AddB | Op::SubB | Op::CmpB | Op::AddxReg | Op::SubxReg => {
+                let a = self.r8(rd);
+                let b = self.r8(rs);
+                self.alu8(i.op, rd, a, b);
+            }
+            Op::AddImm | Op::CmpImm | Op::AddxImm | Op::SubxImm => {
+                let a = self.r8(rop);
+                let b = self.k(imm);
+                self.alu8(i.op, rop, a, b);
+            }
+            Op::AddW | Op::SubW | Op::CmpW => {
+                let a = self.reg(rd);
+                let b = self.reg(rs);
+                let res = if i.op == Op::AddW {
+                    self.add(a, b, None, 16)
+                } else {
+                    self.sub(a, b, None, 16)
+                };
+                if i.op != Op::CmpW {
+                    self.set_reg(rd, res[0]);
+                }
+                self.arith_flags(res, 16, false);
+            }
+            Op::Neg => {
+                let z = self.k(0);
+                let a = self.r8(rd);
+                let res = self.sub(z, a, None, 8);
+                self.set_r8(rd, res[0]);
+                self.arith_flags(res, 8, false);
+            }
+            Op::Inc | Op::Dec => {
+                let a = self.r8(rd);
+                let (d, edge) = if i.op == Op::Inc {
+                    (1, 0x7F)
+                } else {
+                    (-1, 0x80)
+                };
+                let s = self.b.ins().iadd_imm_s(a, d);
+                let r = self.b.ins().band_imm_u(s, 0xFF);
+                self.set_r8(rd, r);
+                self.nz8(r);
+                let v = self.eq(a, edge);
+                self.set_flag(FV, v);
+            }
+            Op::Adds1 | Op::Adds2 | Op::Subs1 | Op::Subs2 => {
+                let d = match i.op {
+                    Op::Adds1 => 1,
+                    Op::Adds2 => 2,
+                    Op::Subs1 => -1,
+                    _ => -2,
+                };
+                let a = self.reg(rd);
+                let s = self.b.ins().iadd_imm_s(a, d);
+                let r = self.b.ins().band_imm_u(s, 0xFFFF);
+                self.set_reg(rd, r);
+            }
+            Op::MovB => {
+                let v = self.r8(rs);
+                self.logic8(rd, v);
+            }
+            Op::MovImm8 => {
+                let v = self.k(imm);
+                self.logic8(rop, v);
+            }
+            Op::MovW => {
+                let v = self.reg(rs);
+                self.set_reg(rd, v);
+                self.logic_flags16(v);
+            }
+            Op::MovImm16 => {
+                self.acc += i.c4;
+                let v = self.k(i64::from(i.w2));
+                self.set_reg(rd, v);
+                self.logic_flags16(v);
+            }
+            Op::OrReg | Op::XorReg | Op::AndReg => {
+                let a = self.r8(rd);
+                let b = self.r8(rs);
+                let v = self.logic(i.op, a, b);
+                self.logic8(rd, v);
+            }
+            Op::OrImm | Op::XorImm | Op::AndImm => {
+                let a = self.r8(rop);
+                let b = self.k(imm);
+                let v = self.logic(i.op, a, b);
+                self.logic8(rop, v);
+            }
+            Op::Not => {
+                let a = self.r8(rd);
+                let v = self.b.ins().bxor_imm_u(a, 0xFF);
+                self.logic8(rd, v);
+            }
+            Op::Shll
+            | Op::Shal
+            | Op::Shlr
+            | Op::Shar
+            | Op::Rotl
+            | Op::Rotr
+            | Op::Rotxl
+            | Op::Rotxr => self.shift(i.op, rd),
+            Op::Mulxu => {
+                self.acc += N_MULDIV;
+                let m = self.r8(rs);
+                let a = self.reg(rd);
+                let a = self.b.ins().band_imm_u(a, 0xFF);
+                let p = self.b.ins().imul(a, m);
+                self.set_reg(rd, p);
+            }
+            Op::Divxu => {
+                self.acc += N_MULDIV;
+                let d = self.r8(rs);
+                let a = self.reg(rd);
+                let dz = self.b.ins().icmp_imm_u(IntCC::Equal, d, 0);
+                let one = self.k(1);
+                let dd = self.b.ins().select(dz, one, d);
+                let q = self.b.ins().udiv(a, dd);
+                let m = self.b.ins().urem(a, dd);
+                let q = self.b.ins().band_imm_u(q, 0xFF);
+                let m = self.b.ins().ishl_imm_u(m, 8);
+                let res = self.b.ins().bor(m, q);
+                let r = self.b.ins().select(dz, a, res);
+                self.set_reg(rd, r);
+                let n = self.b.ins().ushr_imm_u(d, 7);
+                self.set_flag(FN, n);
+                let z = self.b.ins().uextend(I32, dz);
+                self.set_flag(FZ, z);
+            }
+            Op::LoadAbs8 => {
+                let a = self.k(ABS8_PAGE | imm);
+                let v = self.read8(a);
+                self.logic8(rop, v);
+            }
+            Op::StoreAbs8 => {
+                let v = self.r8(rop);
+                let a = self.k(ABS8_PAGE | imm);
+                self.write8(a, v);
+                self.logic_flags8(v);
+            }
+            Op::LoadBInd | Op::LoadBPostInc | Op::LoadBDisp16 | Op::LoadBAbs16 => {
+                let ea = self.mov_ea(i, 1);
+                let v = self.read8(ea);
+                self.logic8(rd, v);
+            }
+            Op::LoadWInd | Op::LoadWPostInc | Op::LoadWDisp16 | Op::LoadWAbs16 => {
+                let ea = self.mov_ea(i, 2);
+                let v = self.read16(ea, false);
+                self.set_reg(rd, v);
+                self.logic_flags16(v);
+            }
+            Op::StoreBInd | Op::StoreBPreDec | Op::StoreBDisp16 | Op::StoreBAbs16 => {
+                let v = self.r8(rd);
+                let ea = self.mov_ea(i, 1);
+                self.write8(ea, v);
+                self.logic_flags8(v);
+            }
+            Op::StoreWInd | Op::StoreWPreDec | Op::StoreWDisp16 | Op::StoreWAbs16 => {
+                let v = self.reg(rd);
+                let ea = self.mov_ea(i, 2);
+                self.write16(ea, v, false);
+                self.logic_flags16(v);
+            }
+            Op::Prefix => {
+                let (op, num) = i.bit?;
+                let ea = if w1 & 0x0200 != 0 {
+                    self.k(ABS8_PAGE | imm)
+                } else {
+                    self.reg(rs)
+                };
+                let bit = self.bit_number(num, (i.w2 >> 4) & 0xF);
+                let v = self.read8(ea);
+                self.acc += i.c4;
+                if let Some(nv) = self.bit_apply(op, bit, v) {
+                    self.write8(ea, nv);
+                }
+            }
+            Op::Bcc => {
+                self.acc += i.ct;
+                let taken = self.k((i64::from(i.target) << 16) | i64::from(i.tw));
+                let seq = self.k((i64::from(next) << 16) | i64::from(blk.end_w1));
+                let cc = rop;
+                return Some(match cc {
+                    0 => taken,
+                    1 => seq,
+                    _ => {
+                        let t = self.condition(cc);
+                        self.b.ins().select(t, taken, seq)
+                    }
+                });
+            }
+            Op::Bsr => {
+                self.acc += i.ct;
+                let r = self.k(i64::from(next));
+                self.push(r);
+                return Some(self.k((i64::from(i.target) << 16) | i64::from(i.tw)));
+            }
+            Op::JmpAbs | Op::JsrAbs => {
+                self.acc += N_BRANCH + i.ct;
+                if i.op == Op::JsrAbs {
+                    let r = self.k(i64::from(i.pc.wrapping_add(4)));
+                    self.push(r);
+                }
+                return Some(self.k((i64::from(i.target) << 16) | i64::from(i.tw)));
+            }
+            Op::JmpInd | Op::JsrInd => {
+                let t = self.reg(rs);
+                let pf = self.fetch(t);
+                if i.op == Op::JsrInd {
+                    let r = self.k(i64::from(next));
+                    self.push(r);
+                }
+                return Some(pf);
+            }
+            Op::Rts => {
+                let t = self.pop();
+                self.acc += N_BRANCH;
+                return Some(self.fetch(t));
+            }
+            Op::BsetImm
+            | Op::BsetReg
+            | Op::BnotImm
+            | Op::BnotReg
+            | Op::BclrImm
+            | Op::BclrReg
+            | Op::BtstImm
+            | Op::BtstReg
+            | Op::Bst
+            | Op::Bist
+            | Op::Bor
+            | Op::Bior
+            | Op::Bxor
+            | Op::Bixor
+            | Op::Band
+            | Op::Biand
+            | Op::Bld
+            | Op::Bild => {
+                let (op, num) = i.op.bit_kind()?;
+                let bit = self.bit_number(num, rs);
+                let v = self.r8(rd);
+                if let Some(nv) = self.bit_apply(op, bit, v) {
+                    self.set_r8(rd, nv);
+                }
+            }
+            // `scan` admits nothing else.
+            _ => return None,
+        }
+        None
+    }
+
+    /// Effective address of a MOV with the states before its access and the
+    /// @Rn+ / @-Rn register update (exec.rs `mov_ea`).
+    fn mov_ea(&mut self, i: &Insn, step: i64) -> Value {
+        let rn = (i.w1 >> 4) & 7;
+        use Op::*;
+        match i.op {
+            LoadBInd | LoadWInd | StoreBInd | StoreWInd => self.reg(rn),
+            LoadBPostInc | LoadWPostInc => {
+                self.acc += N_POSTINC;
+                let a = self.reg(rn);
+                let s = self.b.ins().iadd_imm_s(a, step);
+                let s = self.b.ins().band_imm_u(s, 0xFFFF);
+                self.set_reg(rn, s);
+                a
+            }
+            StoreBPreDec | StoreWPreDec => {
+                self.acc += N_POSTINC;
+                let a = self.reg(rn);
+                let s = self.b.ins().iadd_imm_s(a, -step);
+                let s = self.b.ins().band_imm_u(s, 0xFFFF);
+                self.set_reg(rn, s);
+                s
+            }
+            LoadBDisp16 | LoadWDisp16 | StoreBDisp16 | StoreWDisp16 => {
+                self.acc += i.c4;
+                let a = self.reg(rn);
+                let s = self.b.ins().iadd_imm_s(a, i64::from(i.w2));
+                self.b.ins().band_imm_u(s, 0xFFFF)
+            }
+            _ => {
+                self.acc += i.c4;
+                self.k(i64::from(i.w2))
+            }
+        }
+    }
+
+    fn alu8(&mut self, op: Op, rd: u16, a: Value, b: Value) {
+        let c = self.flag(FC);
+        let res = match op {
+            Op::AddB | Op::AddImm => self.add(a, b, None, 8),
+            Op::AddxReg | Op::AddxImm => self.add(a, b, Some(c), 8),
+            Op::SubxReg | Op::SubxImm => self.sub(a, b, Some(c), 8),
+            _ => self.sub(a, b, None, 8),
+        };
+        if !matches!(op, Op::CmpB | Op::CmpImm) {
+            self.set_r8(rd, res[0]);
+        }
+        let x = matches!(op, Op::AddxReg | Op::AddxImm | Op::SubxReg | Op::SubxImm);
+        self.arith_flags(res, 8, x);
+    }
+
+    fn logic(&mut self, op: Op, a: Value, b: Value) -> Value {
+        match op {
+            Op::OrReg | Op::OrImm => self.b.ins().bor(a, b),
+            Op::XorReg | Op::XorImm => self.b.ins().bxor(a, b),
+            _ => self.b.ins().band(a, b),
+        }
+    }
+
+    /// Shifts and rotates: N, Z from the result, V, C, H kept (exec.rs).
+    fn shift(&mut self, op: Op, rd: u16) {
+        let a = self.r8(rd);
+        let hi = self.bit(a, 7);
+        let lo = self.b.ins().band_imm_u(a, 1);
+        let l1 = self.b.ins().ishl_imm_u(a, 1);
+        let l1 = self.b.ins().band_imm_u(l1, 0xFF);
+        let r1 = self.b.ins().ushr_imm_u(a, 1);
+        let (r, c) = match op {
+            Op::Shll | Op::Shal => (l1, hi),
+            Op::Shlr => (r1, lo),
+            Op::Shar => {
+                let s = self.b.ins().band_imm_u(a, 0x80);
+                (self.b.ins().bor(r1, s), lo)
+            }
+            Op::Rotl => (self.b.ins().bor(l1, hi), hi),
+            Op::Rotr => {
+                let s = self.b.ins().ishl_imm_u(lo, 7);
+                (self.b.ins().bor(r1, s), lo)
+            }
+            Op::Rotxl => {
+                let c = self.flag(FC);
+                (self.b.ins().bor(l1, c), hi)
+            }
+            _ => {
+                let c = self.flag(FC);
+                let s = self.b.ins().ishl_imm_u(c, 7);
+                (self.b.ins().bor(r1, s), lo)
+            }
+        };
+        self.set_r8(rd, r);
+        self.nz8(r);
+        if op == Op::Shal {
+            let x = self.b.ins().bxor(a, l1);
+            let v = self.bit(x, 7);
+            self.set_flag(FV, v);
+        } else {
+            self.set_flag_k(FV, 0);
+        }
+        self.set_flag(FC, c);
+    }
+
+    /// The bit number of a bit operation: `#xx:3` from `field`, or the low
+    /// three bits of the byte register `field`.
+    fn bit_number(&mut self, num: BitNum, field: u16) -> Value {
+        match num {
+            BitNum::Imm => self.k(i64::from(field & 7)),
+            BitNum::Reg => {
+                let r = self.r8(field);
+                self.b.ins().band_imm_u(r, 7)
+            }
+        }
+    }
+
+    /// exec.rs `bit_apply`: the new byte for writing forms.
+    fn bit_apply(&mut self, op: BitOp, bit: Value, v: Value) -> Option<Value> {
+        let one = self.k(1);
+        let m = self.b.ins().ishl(one, bit);
+        let sh = self.b.ins().ushr(v, bit);
+        let b = self.b.ins().band_imm_u(sh, 1);
+        let set = self.b.ins().bor(v, m);
+        let nm = self.b.ins().bxor_imm_u(m, 0xFF);
+        let clr = self.b.ins().band(v, nm);
+        let c = self.flag(FC);
+        let new = match op {
+            BitOp::Bset => set,
+            BitOp::Bclr => clr,
+            BitOp::Bnot => self.b.ins().bxor(v, m),
+            BitOp::Bst => self.b.ins().select(c, set, clr),
+            BitOp::Bist => self.b.ins().select(c, clr, set),
+            _ => {
+                let (f, x) = match op {
+                    BitOp::Btst => (FZ, self.not1(b)),
+                    BitOp::Bld => (FC, b),
+                    BitOp::Bild => (FC, self.not1(b)),
+                    BitOp::Band => (FC, self.b.ins().band(c, b)),
+                    BitOp::Biand => {
+                        let nb = self.not1(b);
+                        (FC, self.b.ins().band(c, nb))
+                    }
+                    BitOp::Bor => (FC, self.b.ins().bor(c, b)),
+                    BitOp::Bior => {
+                        let nb = self.not1(b);
+                        (FC, self.b.ins().bor(c, nb))
+                    }
+                    BitOp::Bxor => (FC, self.b.ins().bxor(c, b)),
+                    _ => {
+                        let nb = self.not1(b);
+                        (FC, self.b.ins().bxor(c, nb))
+                    }
+                };
+                self.set_flag(f, x);
+                return None;
+            }
+        };
+        debug_assert!(writes(op));
+        Some(new)
+    }
+
+    /// Branch condition `cc` (2–15) on the flags as 0 or 1 (exec.rs `condition_rule`).
+    fn condition(&mut self, cc: u16) -> Value {
+        let c = self.flag(FC);
+        let v = self.flag(FV);
+        let z = self.flag(FZ);
+        let n = self.flag(FN);
+        let t = match cc >> 1 {
+            1 => {
+                let x = self.b.ins().bor(c, z);
+                self.not1(x)
+            }
+            2 => self.not1(c),
+            3 => self.not1(z),
+            4 => self.not1(v),
+            5 => self.not1(n),
+            6 => {
+                let x = self.b.ins().bxor(n, v);
+                self.not1(x)
+            }
+            _ => {
+                let x = self.b.ins().bxor(n, v);
+                let y = self.b.ins().bor(z, x);
+                self.not1(y)
+            }
+        };
+        if cc & 1 != 0 {
+            self.not1(t)
+        } else {
+            t
+        }
+    }
+}

@@ -1,0 +1,346 @@
+//! A JIT for straight-line blocks of H8/300 code (feature `jit`; docs/cpu.md,
+//! "Issue 9, JIT prototype"). The interpreter stays the reference: a block
+//! runs compiled only when it gives the same bus accesses at the same state
+//! counts, else the instruction goes through [`Cpu::execute`] as usual.
+//!
+//! A block ([`scan`]) is a run of up to [`MAX_INSNS`] common instructions
+//! from memory whose fetches are plain ([`Bus::fetch_cost`]), ending before
+//! anything else or after one branch, call or return. [`emit`] turns it into
+//! one Cranelift function that keeps R0–R7 and the five flags in host
+//! registers, adds up fetch and internal states at compile time and charges
+//! them (through a call into the bus, [`tramp`]) right before each data
+//! access, so every access sees the state count the interpreter gives it.
+//! A block is entered only when the owner's budget ([`Bus::run_budget`])
+//! covers its worst case, so no boundary inside it could have stopped the
+//! interpreter; after any access that shortens the budget (or writes
+//! watched code) it leaves after that instruction.
+//!
+//! Coherence: compiling watches every word a block depends on (its code and
+//! the words it leaves prefetched); a write to one makes
+//! [`Bus::take_code_dirty`] true and every block is dropped before the next
+//! one runs, and the block in flight leaves after the writing instruction.
+//! The prefetch register after a block holds the compiled (old) word, as
+//! the interpreter's fetch before the store did.
+
+mod emit;
+mod scan;
+mod tramp;
+mod watch;
+
+pub use watch::CodeWatch;
+
+use cranelift_jit::{JITBuilder, JITModule};
+
+use crate::{Bus, Cpu, Outcome, RunState};
+
+/// Most instructions in one block.
+pub(crate) const MAX_INSNS: usize = 32;
+/// No block is entered with less budget than this: the owner is about to
+/// stop anyway.
+const MIN_BUDGET: u64 = 16;
+/// Visits of a start address before its block is compiled (cold code runs
+/// interpreted: compiling costs tens of microseconds).
+const HOT: u32 = 8;
+/// `map` value: no block starts here (first instruction not compiled).
+const NONE: u32 = u32::MAX;
+/// `map` values from here on are block indices.
+const BLOCK_BASE: u32 = 0x100;
+/// Compiled blocks kept before everything is dropped and compiled again.
+const MAX_BLOCKS: usize = 16 * 1024;
+
+/// A compiled block: `(r, ccr, bus)` → packed `(prefetch, count, residual states)`.
+type BlockFn = unsafe extern "C" fn(*mut u16, *mut u8, *mut u8) -> u64;
+
+/// One compiled block.
+#[derive(Clone, Copy)]
+struct Compiled {
+    f: BlockFn,
+    /// Its first word (must be the prefetched one).
+    w1: u16,
+    /// Worst-case states of the whole block.
+    max: u32,
+}
+
+/// Counts for reports and tests.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct JitStats {
+    /// Blocks compiled.
+    pub compiled: u64,
+    /// Start addresses found not compilable.
+    pub refused: u64,
+    /// Times every block was dropped (a watched word written, fetch costs changed).
+    pub flushes: u64,
+    /// Blocks run.
+    pub blocks_run: u64,
+    /// Instructions run inside blocks.
+    pub insns_run: u64,
+}
+
+/// The compiled code of one CPU: not state (a clone, a loaded state or a
+/// new bus type starts empty and compiles again).
+pub struct Jit {
+    module: Option<JITModule>,
+    /// Per even address: a visit count below [`HOT`], [`NONE`], or
+    /// [`BLOCK_BASE`] + block index.
+    map: Vec<u32>,
+    blocks: Vec<Compiled>,
+    /// The bus type the code was compiled for (its read trampoline).
+    key: usize,
+    stats: JitStats,
+    ctx: Option<cranelift_codegen::Context>,
+    fctx: cranelift_frontend::FunctionBuilderContext,
+    /// Set when the host cannot run Cranelift code: interpret only.
+    broken: bool,
+}
+
+// SAFETY: the JIT's code and data are owned by `module` alone; nothing is
+// shared with another thread, and the code pointers are only called by the
+// owner of `&mut Jit`.
+unsafe impl Send for Jit {}
+
+impl Default for Jit {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Clone for Jit {
+    /// A clone compiles again (code is not state).
+    fn clone(&self) -> Self {
+        Self::new()
+    }
+}
+
+impl std::fmt::Debug for Jit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Jit")
+            .field("blocks", &self.blocks.len())
+            .field("stats", &self.stats)
+            .finish()
+    }
+}
+
+impl Drop for Jit {
+    fn drop(&mut self) {
+        self.free();
+    }
+}
+
+impl Jit {
+    /// No code yet.
+    pub fn new() -> Self {
+        Jit {
+            module: None,
+            map: Vec::new(),
+            blocks: Vec::new(),
+            key: 0,
+            stats: JitStats::default(),
+            ctx: None,
+            fctx: cranelift_frontend::FunctionBuilderContext::new(),
+            broken: false,
+        }
+    }
+
+    /// What the JIT did so far.
+    pub fn stats(&self) -> JitStats {
+        self.stats
+    }
+
+    fn free(&mut self) {
+        if let Some(m) = self.module.take() {
+            // SAFETY: no pointer into the module's code outlives this: the
+            // blocks that hold them are cleared with it, and no block is
+            // running (this is only called between blocks).
+            unsafe { m.free_memory() };
+        }
+        self.blocks.clear();
+        self.map.clear();
+        self.ctx = None;
+    }
+
+    /// Drop every block.
+    pub fn flush(&mut self) {
+        if !self.blocks.is_empty() || !self.map.is_empty() {
+            self.stats.flushes += 1;
+        }
+        self.free();
+    }
+
+    fn module(&mut self) -> Option<&mut JITModule> {
+        if self.module.is_none() && !self.broken {
+            match new_module() {
+                Some(m) => self.module = Some(m),
+                None => self.broken = true,
+            }
+        }
+        self.module.as_mut()
+    }
+
+    /// Run the block at the prefetched instruction if there is one and the
+    /// budget allows: the instructions it ran, else `None` (nothing done).
+    #[inline]
+    fn try_block<B: Bus>(&mut self, cpu: &mut Cpu, bus: &mut B) -> Option<u64> {
+        if bus.take_code_dirty() {
+            self.flush();
+        }
+        let budget = bus.run_budget();
+        if budget < MIN_BUDGET {
+            return None;
+        }
+        let pc = (cpu.prefetch >> 16) as u16;
+        if pc & 1 != 0 {
+            return None;
+        }
+        let key = tramp::key::<B>();
+        if key != self.key {
+            self.flush();
+            self.key = key;
+        }
+        if self.map.is_empty() {
+            self.map = vec![0; 0x8000];
+        }
+        let slot = usize::from(pc >> 1);
+        let v = self.map[slot];
+        let b = if v >= BLOCK_BASE && v != NONE {
+            self.blocks[(v - BLOCK_BASE) as usize]
+        } else if v == NONE {
+            return None;
+        } else if v + 1 < HOT {
+            self.map[slot] = v + 1;
+            return None;
+        } else {
+            self.compile(bus, cpu, pc)?
+        };
+        if u64::from(b.max) > budget || b.w1 != cpu.prefetch as u16 {
+            return None;
+        }
+        // SAFETY: `f` was compiled by `emit` for bus type `B` (checked by
+        // `key`) and reads and writes only the eight registers, the CCR byte
+        // and, through the trampolines, the bus behind the pointer.
+        let out = unsafe {
+            (b.f)(
+                cpu.r.as_mut_ptr(),
+                &mut cpu.ccr,
+                (bus as *mut B).cast::<u8>(),
+            )
+        };
+        let residual = (out >> 40) as u32;
+        if residual != 0 {
+            bus.internal(residual);
+        }
+        cpu.prefetch = out & 0xFFFF_FFFF;
+        let n = (out >> 32) & 0xFF;
+        self.stats.blocks_run += 1;
+        self.stats.insns_run += n;
+        Some(n)
+    }
+
+    /// Compile the block at `pc` (called on its `HOT`th visit).
+    #[cold]
+    fn compile<B: Bus>(&mut self, bus: &mut B, cpu: &Cpu, pc: u16) -> Option<Compiled> {
+        let slot = usize::from(pc >> 1);
+        if bus.fetch_cost(pc).is_none() || bus.code_peek(pc) != cpu.prefetch as u16 {
+            // Not plain memory, or a store changed the word after its
+            // prefetch: ask again later.
+            self.map[slot] = if bus.fetch_cost(pc).is_none() {
+                NONE
+            } else {
+                0
+            };
+            return None;
+        }
+        if self.blocks.len() >= MAX_BLOCKS {
+            self.flush();
+            self.map = vec![0; 0x8000];
+        }
+        let Some(block) = scan::scan(bus, cpu.tables, pc) else {
+            self.stats.refused += 1;
+            self.map[slot] = NONE;
+            return None;
+        };
+        let max = block.max;
+        let w1 = block.insns[0].w1;
+        let mut ctx = self.ctx.take();
+        let mut fctx = std::mem::take(&mut self.fctx);
+        let f = self.module().and_then(|module| {
+            let ctx = ctx.get_or_insert_with(|| cranelift_module::Module::make_context(module));
+            emit::compile::<B>(module, ctx, &mut fctx, &block)
+        });
+        self.ctx = ctx;
+        self.fctx = fctx;
+        let Some(f) = f else {
+            self.stats.refused += 1;
+            self.map[slot] = NONE;
+            return None;
+        };
+        for &w in &block.watched {
+            bus.watch_code(w);
+        }
+        let c = Compiled { f, w1, max };
+        self.map[slot] = BLOCK_BASE + self.blocks.len() as u32;
+        self.blocks.push(c);
+        self.stats.compiled += 1;
+        Some(c)
+    }
+}
+
+/// A JIT module for the host, `None` when Cranelift does not support it.
+fn new_module() -> Option<JITModule> {
+    use cranelift_codegen::settings::{self, Configurable};
+    let mut flags = settings::builder();
+    flags.set("opt_level", "speed").ok()?;
+    flags.set("use_colocated_libcalls", "false").ok()?;
+    flags.set("is_pic", "false").ok()?;
+    let isa = cranelift_native::builder()
+        .ok()?
+        .finish(settings::Flags::new(flags))
+        .ok()?;
+    Some(JITModule::new(JITBuilder::with_isa(
+        isa,
+        cranelift_module::default_libcall_names(),
+    )))
+}
+
+impl Cpu {
+    /// [`Cpu::run`] with compiled blocks where they fit: the same
+    /// registers, memory, bus accesses and state counts after each run, the
+    /// same stops. `cont` is asked between blocks and interpreted
+    /// instructions, not inside a block: the bus's [`Bus::run_budget`] must
+    /// be what `cont` allows (a bus that answers 0 runs everything interpreted).
+    pub fn run_jit<B: Bus>(
+        &mut self,
+        bus: &mut B,
+        jit: &mut Jit,
+        mut cont: impl FnMut(&mut B, u16) -> bool,
+    ) -> (u64, Outcome) {
+        if self.state == RunState::Sleeping {
+            return (0, Outcome::Sleep);
+        }
+        if !cont(bus, self.pc) {
+            return (0, Outcome::Executed);
+        }
+        if self.prefetch >> 16 != u64::from(self.pc) {
+            self.fetch_next(bus, self.pc);
+            self.sync_pc();
+        }
+        self.blocked = false;
+        let tables = self.tables;
+        let mut n = 0;
+        let out = loop {
+            match jit.try_block(self, bus) {
+                Some(k) => n += k,
+                None => {
+                    n += 1;
+                    if self.execute(bus, tables) {
+                        break self.outcome;
+                    }
+                }
+            }
+            if !cont(bus, (self.prefetch >> 16) as u16) {
+                break Outcome::Executed;
+            }
+        };
+        self.sync_pc();
+        (n, out)
+    }
+}
