@@ -264,9 +264,9 @@ impl<'a, 'b> Em<'a, 'b> {
     /// CCR as the interpreter holds it.
     fn ccr(&mut self) -> Value {
         let mut c = self.ccr_kept;
-        for i in 0..5 {
+        for (i, &sh) in FLAG_SHIFT.iter().enumerate() {
             let f = self.flag(i);
-            let s = self.b.ins().ishl_imm_u(f, FLAG_SHIFT[i]);
+            let s = self.b.ins().ishl_imm_u(f, sh);
             c = self.b.ins().bor(c, s);
         }
         c

@@ -59,6 +59,8 @@ struct Compiled {
     w1: u16,
     /// Worst-case states of the whole block.
     max: u32,
+    /// Instructions in it.
+    len: u32,
 }
 
 /// Counts for reports and tests.
@@ -144,6 +146,12 @@ impl Jit {
     /// What the JIT did so far.
     pub fn stats(&self) -> JitStats {
         self.stats
+    }
+
+    /// The number of instructions of the compiled block at `pc`, if there is one.
+    pub fn block_at(&self, pc: u16) -> Option<u32> {
+        let v = *self.map.get(usize::from(pc >> 1))?;
+        (v >= BLOCK_BASE && v != NONE).then(|| self.blocks[(v - BLOCK_BASE) as usize].len)
     }
 
     fn free(&mut self) {
@@ -276,12 +284,27 @@ impl Jit {
         for &w in &block.watched {
             bus.watch_code(w);
         }
-        let c = Compiled { f, w1, max };
+        let c = Compiled {
+            f,
+            w1,
+            max,
+            len: block.insns.len() as u32,
+        };
         self.map[slot] = BLOCK_BASE + self.blocks.len() as u32;
         self.blocks.push(c);
         self.stats.compiled += 1;
         Some(c)
     }
+}
+
+/// Whether blocks compile `op` (the forms the differential tests draw from).
+pub fn compiles(op: crate::table::Op) -> bool {
+    scan::compiles(op)
+}
+
+/// Whether `op` ends a block (a branch, call or return).
+pub fn ends_block(op: crate::table::Op) -> bool {
+    scan::ends_block(op)
 }
 
 /// A JIT module for the host, `None` when Cranelift does not support it.

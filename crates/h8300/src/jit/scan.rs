@@ -81,6 +81,14 @@ fn role(op: Op) -> Option<Role> {
     })
 }
 
+pub(super) fn compiles(op: Op) -> bool {
+    role(op).is_some()
+}
+
+pub(super) fn ends_block(op: Op) -> bool {
+    role(op) == Some(Role::Last)
+}
+
 /// Length in bytes of an op a block may hold.
 pub(super) fn length(op: Op) -> u16 {
     use Op::*;

@@ -1,0 +1,322 @@
+//! Differential test of the JIT (feature `jit`): random straight-line
+//! programs of every form the JIT compiles, with random registers, CCR and
+//! memory, looped so that their blocks get hot, run by the interpreter
+//! (`Cpu::run`) and by `Cpu::run_jit` to the same series of deadlines. After
+//! every slice (a random 1–60 states, so the slices end inside and between
+//! blocks) registers, CCR, PC, prefetch register, run state, memory, the
+//! state count and the log of every data access with the state count it
+//! was made at must be equal. Address registers are random, so stores land
+//! in the code (self-modifying code, stores into the prefetched word) and
+//! jumps leave the loop into random memory (which both run the same way).
+
+#![cfg(feature = "jit")]
+
+use h8300::jit::{compiles, ends_block, Jit};
+use h8300::table::{Form, FORMS};
+use h8300::testbus::{Access, FlatBus};
+use h8300::{AccessKind, Bus, Cpu, Outcome, RunState, SP};
+use proptest::prelude::*;
+
+/// Where the program starts.
+const CODE: u16 = 0x1000;
+
+/// A FlatBus that logs data accesses (not fetches or internal states, which
+/// compiled code charges without a bus call per fetch) with the state count
+/// each was made at.
+#[derive(Clone)]
+struct LogBus {
+    inner: FlatBus,
+    log: Vec<(u64, Access)>,
+}
+
+impl Bus for LogBus {
+    fn read8(&mut self, addr: u16) -> u8 {
+        let s = self.inner.states;
+        let v = self.inner.read8(addr);
+        self.log.push((s, Access::Read8(addr, v)));
+        v
+    }
+    fn write8(&mut self, addr: u16, value: u8) {
+        self.log
+            .push((self.inner.states, Access::Write8(addr, value)));
+        self.inner.write8(addr, value);
+    }
+    fn read16(&mut self, addr: u16, kind: AccessKind) -> u16 {
+        let s = self.inner.states;
+        let v = self.inner.read16(addr, kind);
+        if kind != AccessKind::Fetch {
+            self.log.push((s, Access::Read16(addr, v, kind)));
+        }
+        v
+    }
+    fn write16(&mut self, addr: u16, value: u16, kind: AccessKind) {
+        self.log
+            .push((self.inner.states, Access::Write16(addr, value, kind)));
+        self.inner.write16(addr, value, kind);
+    }
+    fn internal(&mut self, states: u32) {
+        self.inner.internal(states);
+    }
+    fn odd_address(&mut self, addr: u16, kind: AccessKind) {
+        self.log
+            .push((self.inner.states, Access::OddAddress(addr, kind)));
+    }
+    fn run_budget(&self) -> u64 {
+        self.inner.run_budget()
+    }
+    fn fetch_cost(&mut self, addr: u16) -> Option<u8> {
+        self.inner.fetch_cost(addr)
+    }
+    fn code_peek(&mut self, addr: u16) -> u16 {
+        self.inner.code_peek(addr)
+    }
+    fn watch_code(&mut self, addr: u16) {
+        self.inner.watch_code(addr)
+    }
+    fn code_dirty(&self) -> bool {
+        self.inner.code_dirty()
+    }
+    fn take_code_dirty(&mut self) -> bool {
+        self.inner.take_code_dirty()
+    }
+}
+
+/// The forms the JIT compiles: in the body of a block, and at its end.
+fn body_forms() -> Vec<&'static Form> {
+    FORMS
+        .iter()
+        .filter(|f| compiles(f.op) && !ends_block(f.op))
+        .collect()
+}
+
+/// One instance of `f` with its free bits from `r`.
+fn instance(f: &Form, r: u64) -> Vec<u16> {
+    let w1 = f.bits | (r as u16 & !f.mask);
+    if f.len == 4 {
+        vec![w1, f.bits2 | ((r >> 16) as u16 & !f.mask2)]
+    } else {
+        vec![w1]
+    }
+}
+
+/// How the loop closes, so the block runs again and gets compiled: each
+/// form that ends a block, aimed back at `CODE`.
+fn closing(kind: u8, r: u64) -> Vec<u16> {
+    let rn = (r & 7) as u16;
+    let bra_back = |at_words: usize| {
+        // bra from CODE + 2 * at_words back to CODE.
+        let disp = -(2 * at_words as i32 + 2);
+        0x4000 | (disp as u16 & 0xFF)
+    };
+    match kind % 8 {
+        // bcc (random condition) back, then bra back when not taken.
+        0 => vec![0x4000 | (((r >> 8) as u16 & 0xF) << 8)],
+        1 => vec![0x5500],       // bsr (displacement set by the caller)
+        2 => vec![0x5A00, CODE], // jmp @aa:16
+        3 => vec![0x5E00, CODE], // jsr @aa:16
+        4 => vec![0x7900 | rn, CODE, 0x5900 | (rn << 4)], // mov.w #CODE,rn; jmp @rn
+        5 => vec![0x7900 | rn, CODE, 0x5D00 | (rn << 4)], // jsr @rn
+        6 => vec![0x7900, CODE, 0x6DF0, 0x5470], // mov.w #CODE,r0; push r0; rts
+        _ => vec![bra_back(0)],
+    }
+}
+
+/// Assemble body + closing at `CODE`: branch displacements fixed up, a
+/// final `bra CODE` after a conditional branch.
+fn program(body: &[Vec<u16>], kind: u8, r: u64) -> Vec<u16> {
+    let mut words: Vec<u16> = body.iter().flatten().copied().collect();
+    let mut close = closing(kind, r);
+    let at = words.len();
+    if kind % 8 <= 1 {
+        // Bcc / BSR at `at`: displacement back to CODE.
+        let disp = -(2 * at as i32 + 2);
+        close[0] |= disp as u16 & 0xFF;
+    }
+    if kind % 8 == 7 {
+        close[0] = 0x4000 | ((-(2 * at as i32 + 2)) as u16 & 0xFF);
+    }
+    words.extend(close);
+    if kind.is_multiple_of(8) {
+        let at = words.len();
+        words.push(0x4000 | ((-(2 * at as i32 + 2)) as u16 & 0xFF));
+    }
+    words
+}
+
+/// xorshift64*, for the memory fill.
+fn fill(mem: &mut [u8], mut x: u64) {
+    x |= 1;
+    for b in mem.iter_mut() {
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        *b = (x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 56) as u8;
+    }
+}
+
+fn state(cpu: &Cpu) -> ([u16; 8], u16, u8, u64, RunState, bool) {
+    (
+        cpu.r,
+        cpu.pc,
+        cpu.ccr,
+        cpu.prefetch_raw(),
+        cpu.run_state(),
+        cpu.interrupts_blocked(),
+    )
+}
+
+/// Run both to the same deadlines; the JIT's stats at the end.
+fn differential(
+    words: &[u16],
+    regs: [u16; 8],
+    ccr: u8,
+    seed: u64,
+    external: bool,
+    steps: &[u8],
+) -> Result<(h8300::jit::JitStats, Option<u32>), TestCaseError> {
+    let mut flat = if external {
+        FlatBus::external()
+    } else {
+        FlatBus::new()
+    };
+    flat.logging = false;
+    fill(&mut flat.mem[..], seed);
+    flat.load_words(CODE, words);
+    let mut a = Cpu::new();
+    a.r = regs;
+    a.ccr = ccr;
+    let mut abus = LogBus {
+        inner: flat,
+        log: Vec::new(),
+    };
+    a.jump(&mut abus, CODE);
+    let (mut b, mut bbus) = (a.clone(), abus.clone());
+    let mut jit = Jit::new();
+    let mut deadline = abus.inner.states;
+    for (i, &s) in steps.iter().enumerate() {
+        deadline += 1 + u64::from(s % 60);
+        // Both sleeping: wake both at the program (a slice of nothing otherwise).
+        if a.run_state() == RunState::Sleeping {
+            a.jump(&mut abus, CODE);
+            b.jump(&mut bbus, CODE);
+        }
+        while abus.inner.states < deadline {
+            let (_, out) = a.run(&mut abus, |bus, _| bus.inner.states < deadline);
+            if out == Outcome::Sleep {
+                break;
+            }
+        }
+        bbus.inner.deadline = deadline;
+        while bbus.inner.states < deadline {
+            let (_, out) = b.run_jit(&mut bbus, &mut jit, |bus, _| bus.inner.states < deadline);
+            if out == Outcome::Sleep {
+                break;
+            }
+        }
+        prop_assert_eq!(state(&a), state(&b), "slice {}: registers", i);
+        prop_assert_eq!(abus.inner.states, bbus.inner.states, "slice {}: states", i);
+        prop_assert_eq!(&abus.log, &bbus.log, "slice {}: data accesses", i);
+        prop_assert!(
+            abus.inner.mem[..] == bbus.inner.mem[..],
+            "slice {}: memory",
+            i
+        );
+        abus.log.clear();
+        bbus.log.clear();
+    }
+    Ok((jit.stats(), jit.block_at(CODE)))
+}
+
+fn arb_body() -> impl Strategy<Value = Vec<Vec<u16>>> {
+    let forms = body_forms();
+    let n = forms.len();
+    prop::collection::vec((0..n, any::<u64>()), 1..24).prop_map(move |v| {
+        v.into_iter()
+            .map(|(i, r)| instance(forms[i], r))
+            .collect::<Vec<_>>()
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn jit_matches_the_interpreter_on_random_blocks(
+        body in arb_body(),
+        kind in any::<u8>(),
+        r in any::<u64>(),
+        regs in any::<[u16; 8]>(),
+        ccr in any::<u8>(),
+        seed in any::<u64>(),
+        external in any::<bool>(),
+        steps in prop::collection::vec(any::<u8>(), 150..250),
+    ) {
+        let words = program(&body, kind, r);
+        let mut regs = regs;
+        let len = 2 * words.len() as u64;
+        match r % 3 {
+            // A third keep SP and one pointer away from the code, so the
+            // loop runs long enough to be compiled.
+            0 => {
+                regs[SP] = 0xFE00;
+                regs[(r >> 2) as usize & 3] = 0x8000;
+            }
+            // A third point every register but SP into the code: stores
+            // rewrite the block being run, the word prefetched, the next block.
+            1 => {
+                regs[SP] = 0xFE00;
+                for (i, x) in regs.iter_mut().take(SP).enumerate() {
+                    *x = CODE + ((r >> (8 + 6 * i)) % len) as u16;
+                }
+            }
+            _ => {}
+        }
+        differential(&words, regs, ccr, seed, external, &steps)?;
+    }
+}
+
+/// The same on fixed seeds, with the JIT's counts checked: the random
+/// programs really were compiled and run compiled, every body form among them.
+#[test]
+fn the_random_programs_run_compiled() {
+    let forms = body_forms();
+    let mut total = h8300::jit::JitStats::default();
+    let mut x = 0x1234_5678_9ABC_DEF1u64;
+    let mut next = || {
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    };
+    for (case, f) in forms.iter().enumerate() {
+        // Each form between two instructions that leave SP alone, in a loop;
+        // a random instance may still leave the loop (its fields are free),
+        // so a few are tried, and one must run compiled in the block at CODE.
+        let mut seen = Vec::new();
+        let held = (0..6).any(|_| {
+            let body = vec![vec![0x0C9A], instance(f, next()), vec![0x08BC]];
+            let words = program(&body, case as u8, next());
+            let mut regs = [0u16; 8];
+            for r in regs.iter_mut() {
+                *r = 0x8000 | (next() as u16 & 0x3FFE);
+            }
+            let steps: Vec<u8> = (0..200).map(|_| next() as u8).collect();
+            let (s, len) = differential(&words, regs, next() as u8, next(), case % 2 == 1, &steps)
+                .unwrap_or_else(|e| {
+                    panic!("form {} ({:?}) in {words:04x?}: {e}", f.mnemonic, f.op)
+                });
+            total.compiled += s.compiled;
+            total.insns_run += s.insns_run;
+            seen.push((words, len));
+            // mov.b, the form, add.b and the branch: one block.
+            len.is_some_and(|n| n >= 3)
+        });
+        assert!(
+            held,
+            "form {} ({:?}) never in a compiled block: {seen:04x?}",
+            f.mnemonic, f.op
+        );
+    }
+    assert!(forms.len() > 80, "{} forms", forms.len());
+    assert!(total.insns_run > 10_000, "{total:?}");
+}
