@@ -192,6 +192,8 @@ fn differential(
     a.jump(&mut abus, CODE);
     let (mut b, mut bbus) = (a.clone(), abus.clone());
     let mut jit = Jit::new();
+    // Compile on the second visit, so short runs run compiled.
+    jit.set_threshold(2);
     let mut deadline = abus.inner.states;
     for (i, &s) in steps.iter().enumerate() {
         deadline += 1 + u64::from(s % 60);

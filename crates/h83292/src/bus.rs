@@ -102,6 +102,17 @@ pub struct McuBus<E: External> {
     /// Queue [`McuEvent::Sleep`] at each SLEEP into sleep mode (on by default).
     pub(crate) sleep_events: bool,
     pub(crate) dropped_events: u64,
+    /// Words the CPU's compiled blocks depend on (feature `jit`;
+    /// docs/cpu.md, "Issue 9, JIT prototype"): not state (a loaded or
+    /// cloned machine compiles again).
+    #[cfg(feature = "jit")]
+    #[serde(skip)]
+    watch: h8300::jit::CodeWatch,
+    /// A watched word was written, or fetch costs changed (WSCR, SYSCR,
+    /// reset): the CPU's blocks are dropped before the next one runs.
+    #[cfg(feature = "jit")]
+    #[serde(skip)]
+    code_dirty: bool,
 }
 
 impl<E: External> McuBus<E> {
@@ -128,6 +139,10 @@ impl<E: External> McuBus<E> {
             stop_on_events: false,
             sleep_events: true,
             dropped_events: 0,
+            #[cfg(feature = "jit")]
+            watch: h8300::jit::CodeWatch::default(),
+            #[cfg(feature = "jit")]
+            code_dirty: true,
         };
         b.dev.tmr0.set_report(b.ext.wants_timer_output(0));
         b.dev.tmr1.set_report(b.ext.wants_timer_output(1));
@@ -203,6 +218,10 @@ impl<E: External> McuBus<E> {
             SYSCR_RESET & !SYSCR_XRST
         };
         self.map_ram();
+        #[cfg(feature = "jit")]
+        {
+            self.code_dirty = true;
+        }
         self.intc.reset();
         self.wdt_reset = None;
         self.sample_irqs();
@@ -267,6 +286,8 @@ impl<E: External> McuBus<E> {
 
     #[inline]
     fn ext_write8(&mut self, addr: u16, value: u8) {
+        #[cfg(feature = "jit")]
+        self.code_write(addr);
         self.ext.bus_write(addr, value, self.now);
         self.now += self.ext_byte;
     }
@@ -303,6 +324,8 @@ impl<E: External> McuBus<E> {
     fn ext_ram_write8(&mut self, addr: u16, value: u8) {
         let limit = self.ext.sram_write_limit();
         if addr < limit {
+            #[cfg(feature = "jit")]
+            self.code_write(addr);
             if let Some(m) = self.ext.sram() {
                 m[usize::from(addr & 0x7FFF)] = value;
                 self.now += self.ext_byte;
@@ -318,6 +341,8 @@ impl<E: External> McuBus<E> {
     fn ext_ram_write16(&mut self, addr: u16, hi: u8, lo: u8) {
         let limit = self.ext.sram_write_limit();
         if addr | 1 < limit {
+            #[cfg(feature = "jit")]
+            self.code_write(addr);
             if let Some(m) = self.ext.sram() {
                 let i = usize::from(addr & 0x7FFE);
                 m[i] = hi;
@@ -337,7 +362,13 @@ impl<E: External> McuBus<E> {
 
     /// Keep `ram_len` in step with SYSCR.RAME (after every SYSCR write).
     fn map_ram(&mut self) {
-        self.ram_len = if self.ram_on() { RAM_SIZE } else { 0 };
+        let len = if self.ram_on() { RAM_SIZE } else { 0 };
+        #[cfg(feature = "jit")]
+        if len != self.ram_len {
+            // Code at 0xFD80–0xFF7F is now other memory.
+            self.code_dirty = true;
+        }
+        self.ram_len = len;
     }
 
     /// Byte read of 0xFB80–0xFFFF.
@@ -363,6 +394,8 @@ impl<E: External> McuBus<E> {
             self.reg_write(addr, value);
             self.now += REG_BYTE_STATES;
         } else if (RAM_START..RAM_END).contains(&addr) && self.ram_on() {
+            #[cfg(feature = "jit")]
+            self.code_write(addr);
             self.ram[usize::from(addr - RAM_START)] = value;
             self.now += ONCHIP_STATES;
         } else if addr < RAM_START {
@@ -458,6 +491,11 @@ impl<E: External> McuBus<E> {
                 } else {
                     0
                 };
+                #[cfg(feature = "jit")]
+                if self.ext_byte != EXT_BYTE_STATES + wait {
+                    // Blocks in external memory were compiled with the old cost.
+                    self.code_dirty = true;
+                }
                 self.ext_byte = EXT_BYTE_STATES + wait;
                 self.ext_word = 2 * self.ext_byte;
             }
@@ -532,6 +570,8 @@ impl<E: External> McuBus<E> {
     /// Loader write: ROM image, on-chip RAM or external memory; registers and
     /// reserved addresses are left alone. No side effects, no time.
     pub fn poke(&mut self, addr: u16, value: u8) {
+        #[cfg(feature = "jit")]
+        self.code_write(addr);
         if addr < ROM_END {
             self.rom[usize::from(addr)] = value;
         } else if addr >= REG_START || (RESERVED_START..RAM_START).contains(&addr) {
@@ -597,6 +637,8 @@ impl<E: External> McuBus<E> {
         };
         let [hi, lo] = value.to_be_bytes();
         if (RAM_START..RAM_END).contains(&addr) && self.ram_on() {
+            #[cfg(feature = "jit")]
+            self.code_write(addr);
             self.now += ONCHIP_STATES;
             let i = usize::from(addr - RAM_START);
             self.ram[i] = hi;
@@ -679,6 +721,8 @@ impl<E: External> Bus for McuBus<E> {
             return self.ext_ram_write8(addr, value);
         }
         if let Some(i) = self.ram_index(addr) {
+            #[cfg(feature = "jit")]
+            self.code_write(addr);
             self.now += ONCHIP_STATES;
             self.ram[i] = value;
             return;
@@ -715,6 +759,8 @@ impl<E: External> Bus for McuBus<E> {
                 return;
             }
             if let Some(i) = self.ram_index(addr) {
+                #[cfg(feature = "jit")]
+                self.code_write(addr);
                 self.now += ONCHIP_STATES;
                 let i = i & (RAM_SIZE - 2);
                 self.ram[i] = hi;
@@ -736,6 +782,71 @@ impl<E: External> Bus for McuBus<E> {
     #[inline(always)]
     fn odd_address(&mut self, addr: u16, _kind: AccessKind) {
         self.odd_word(addr);
+    }
+
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn run_budget(&self) -> u64 {
+        self.stop.saturating_sub(self.now)
+    }
+
+    /// On-chip ROM and RAM (2 states) and the board's SRAM when it offers
+    /// it (an external word); 0x4000–0x7FFF, the register field, the
+    /// reserved area and 0xFF80–0xFF87 are fetched through the bus.
+    #[cfg(feature = "jit")]
+    fn fetch_cost(&mut self, addr: u16) -> Option<u8> {
+        if addr < ROM_END || self.ram_index(addr).is_some() {
+            Some(ONCHIP_STATES as u8)
+        } else if in_ext_ram(addr) && self.ext.sram().is_some() {
+            u8::try_from(self.ext_word).ok()
+        } else {
+            None
+        }
+    }
+
+    #[cfg(feature = "jit")]
+    fn code_peek(&mut self, addr: u16) -> u16 {
+        u16::from_be_bytes([self.peek(addr), self.peek(addr | 1)])
+    }
+
+    #[cfg(feature = "jit")]
+    fn watch_code(&mut self, addr: u16) {
+        self.watch.set(addr);
+    }
+
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn code_dirty(&self) -> bool {
+        self.code_dirty
+    }
+
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn take_code_dirty(&mut self) -> bool {
+        if self.code_dirty {
+            self.code_dirty = false;
+            self.watch.clear();
+            return true;
+        }
+        false
+    }
+
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn instruction_start(&mut self, pc: u16) {
+        self.pc = pc;
+    }
+}
+
+#[cfg(feature = "jit")]
+impl<E: External> McuBus<E> {
+    /// A write to `addr` is about to be made: compiled code of a watched
+    /// word is stale (the block in flight leaves after the instruction).
+    #[inline(always)]
+    fn code_write(&mut self, addr: u16) {
+        if self.watch.hit(addr) {
+            self.code_dirty = true;
+        }
     }
 }
 

@@ -101,6 +101,14 @@ pub struct Mcu<E: External> {
     /// Scratch for one `deliver` call, empty between calls: not state.
     #[serde(skip)]
     sink: InputSink,
+    /// Compiled blocks (feature `jit`): not state.
+    #[cfg(feature = "jit")]
+    #[serde(skip)]
+    jit: h8300::jit::Jit,
+    /// Run interpreted only (the reference, for differential tests).
+    #[cfg(feature = "jit")]
+    #[serde(skip)]
+    jit_off: bool,
 }
 
 /// Settling time in states for SYSCR.STS2–0 (11x taken as 131072, *verify*).
@@ -122,6 +130,10 @@ impl<E: External> Mcu<E> {
             bus: McuBus::new(rom, ext),
             standby: false,
             sink: InputSink::default(),
+            #[cfg(feature = "jit")]
+            jit: h8300::jit::Jit::new(),
+            #[cfg(feature = "jit")]
+            jit_off: false,
         };
         m.cpu.reset(&mut m.bus);
         m
@@ -243,6 +255,25 @@ impl<E: External> Mcu<E> {
         self.standby
     }
 
+    /// What the CPU's JIT did so far (feature `jit`).
+    #[cfg(feature = "jit")]
+    pub fn jit_stats(&self) -> h8300::jit::JitStats {
+        self.jit.stats()
+    }
+
+    /// The CPU's JIT (feature `jit`), e.g. to set its threshold.
+    #[cfg(feature = "jit")]
+    pub fn jit_mut(&mut self) -> &mut h8300::jit::Jit {
+        &mut self.jit
+    }
+
+    /// Run with the JIT (the default with feature `jit`) or interpreted
+    /// only, the reference the differential tests compare it with.
+    #[cfg(feature = "jit")]
+    pub fn set_jit(&mut self, on: bool) {
+        self.jit_off = !on;
+    }
+
     /// Run one instruction, interrupt entry or sleeping stretch (at least one state).
     pub fn step(&mut self) -> StopReason {
         let t = self.bus.now + 1;
@@ -332,10 +363,26 @@ impl<E: External> Mcu<E> {
             self.bus.pc = self.cpu.pc;
             self.cpu.step(&mut self.bus)
         } else {
-            self.cpu.run_outcome(&mut self.bus, |b, pc| {
+            #[cfg(feature = "jit")]
+            let out = if self.jit_off {
+                self.cpu.run_outcome(&mut self.bus, |b, pc| {
+                    b.pc = pc;
+                    b.now < b.stop
+                })
+            } else {
+                self.cpu
+                    .run_jit(&mut self.bus, &mut self.jit, |b, pc| {
+                        b.pc = pc;
+                        b.now < b.stop
+                    })
+                    .1
+            };
+            #[cfg(not(feature = "jit"))]
+            let out = self.cpu.run_outcome(&mut self.bus, |b, pc| {
                 b.pc = pc;
                 b.now < b.stop
-            })
+            });
+            out
         };
         match out {
             Outcome::Executed => {}

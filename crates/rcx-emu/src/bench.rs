@@ -125,7 +125,12 @@ fn time_run(brick: &mut Rcx, states: u64) -> (BenchResult, usize) {
         events += brick.drain_events().len();
         brick.take_ir_tx();
     }
-    (timer.result(brick.now() - t0), events)
+    let r = timer.result(brick.now() - t0);
+    #[cfg(feature = "jit")]
+    if std::env::var_os("RCX_EMU_JIT_STATS").is_some() {
+        eprintln!("  JIT: {:?}", brick.mcu().jit_stats());
+    }
+    (r, events)
 }
 
 /// Run `rom` for `states` and time it; also returns the number of events seen.

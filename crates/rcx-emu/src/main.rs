@@ -95,6 +95,9 @@ fn init_logging(verbose: u8) {
         1 => "debug",
         _ => "trace",
     };
+    // The JIT's code generator logs every function it compiles at info.
+    #[cfg(feature = "jit")]
+    let default = &format!("{default},cranelift_jit=warn,cranelift_codegen=warn");
     let mut builder =
         env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(default));
     builder.target(env_logger::Target::Stderr);

@@ -39,12 +39,12 @@ pub(crate) const MAX_INSNS: usize = 32;
 /// stop anyway.
 const MIN_BUDGET: u64 = 16;
 /// Visits of a start address before its block is compiled (cold code runs
-/// interpreted: compiling costs tens of microseconds).
-const HOT: u32 = 8;
+/// interpreted: compiling one block costs a few hundred microseconds).
+const HOT: u32 = 256;
 /// `map` value: no block starts here (first instruction not compiled).
 const NONE: u32 = u32::MAX;
 /// `map` values from here on are block indices.
-const BLOCK_BASE: u32 = 0x100;
+const BLOCK_BASE: u32 = 0x1_0000;
 /// Compiled blocks kept before everything is dropped and compiled again.
 const MAX_BLOCKS: usize = 16 * 1024;
 
@@ -76,6 +76,8 @@ pub struct JitStats {
     pub blocks_run: u64,
     /// Instructions run inside blocks.
     pub insns_run: u64,
+    /// Host time spent compiling, in microseconds.
+    pub compile_us: u64,
 }
 
 /// The compiled code of one CPU: not state (a clone, a loaded state or a
@@ -89,6 +91,8 @@ pub struct Jit {
     /// The bus type the code was compiled for (its read trampoline).
     key: usize,
     stats: JitStats,
+    /// Visits before compiling ([`HOT`] unless set).
+    hot: u32,
     ctx: Option<cranelift_codegen::Context>,
     fctx: cranelift_frontend::FunctionBuilderContext,
     /// Set when the host cannot run Cranelift code: interpret only.
@@ -137,10 +141,16 @@ impl Jit {
             blocks: Vec::new(),
             key: 0,
             stats: JitStats::default(),
+            hot: HOT,
             ctx: None,
             fctx: cranelift_frontend::FunctionBuilderContext::new(),
             broken: false,
         }
+    }
+
+    /// Compile a block on its `n`th visit (1 to 0xFFFF; tests compile early).
+    pub fn set_threshold(&mut self, n: u32) {
+        self.hot = n.clamp(1, BLOCK_BASE - 1);
     }
 
     /// What the JIT did so far.
@@ -213,7 +223,7 @@ impl Jit {
             self.blocks[(v - BLOCK_BASE) as usize]
         } else if v == NONE {
             return None;
-        } else if v + 1 < HOT {
+        } else if v + 1 < self.hot {
             self.map[slot] = v + 1;
             return None;
         } else {
@@ -268,6 +278,7 @@ impl Jit {
         };
         let max = block.max;
         let w1 = block.insns[0].w1;
+        let t0 = std::time::Instant::now();
         let mut ctx = self.ctx.take();
         let mut fctx = std::mem::take(&mut self.fctx);
         let f = self.module().and_then(|module| {
@@ -276,6 +287,7 @@ impl Jit {
         });
         self.ctx = ctx;
         self.fctx = fctx;
+        self.stats.compile_us += t0.elapsed().as_micros() as u64;
         let Some(f) = f else {
             self.stats.refused += 1;
             self.map[slot] = NONE;
@@ -311,7 +323,7 @@ pub fn ends_block(op: crate::table::Op) -> bool {
 fn new_module() -> Option<JITModule> {
     use cranelift_codegen::settings::{self, Configurable};
     let mut flags = settings::builder();
-    flags.set("opt_level", "speed").ok()?;
+    flags.set("opt_level", "none").ok()?;
     flags.set("use_colocated_libcalls", "false").ok()?;
     flags.set("is_pic", "false").ok()?;
     let isa = cranelift_native::builder()

@@ -215,7 +215,14 @@ pub(super) fn scan<B: Bus>(bus: &mut B, tables: &Tables, pc: u16) -> Option<Bloc
         return None;
     }
     let end_w1 = bus.code_peek(a);
-    watched.push(a);
+    // The word after the block is its prefetch unless it ends with a jump
+    // elsewhere (a Bcc's fall-through is that word too).
+    let jumps = insns
+        .last()
+        .is_some_and(|i| ends_block(i.op) && i.op != Op::Bcc);
+    if !jumps {
+        watched.push(a);
+    }
     let max = insns.iter().map(|i| i.worst).sum();
     Some(Block {
         insns,
