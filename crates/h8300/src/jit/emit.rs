@@ -43,6 +43,7 @@ pub(super) fn compile<B: Bus>(
     let ptr = module.target_config().pointer_type();
     let mut sig = module.make_signature();
     sig.params.extend([AbiParam::new(ptr); 3]);
+    sig.params.push(AbiParam::new(I64));
     sig.returns.push(AbiParam::new(I64));
     ctx.func.signature = sig.clone();
     let id = module.declare_anonymous_function(&sig).ok()?;
@@ -116,6 +117,16 @@ struct Em<'a, 'b> {
     /// Registers written.
     written: u8,
     flags_written: bool,
+    /// Instructions run by earlier passes of a block that loops to its
+    /// start, the states charged since its last bus call that the next
+    /// call must charge first (`carry_pending` until it has), the budget
+    /// left for further passes and the passes made.
+    n_done: Variable,
+    carry: Variable,
+    carry_pending: bool,
+    budget: Variable,
+    passes: Variable,
+    head: cranelift_codegen::ir::Block,
 }
 
 impl<'a, 'b> Em<'a, 'b> {
@@ -141,6 +152,18 @@ impl<'a, 'b> Em<'a, 'b> {
             b.def_var(*v, x);
         }
         let ccr_kept = b.ins().band_imm_u(ccr, CCR_KEPT);
+        let n_done = b.declare_var(I32);
+        let carry = b.declare_var(I32);
+        let passes = b.declare_var(I32);
+        let budget = b.declare_var(I64);
+        let zero = b.ins().iconst(I32, 0);
+        b.def_var(n_done, zero);
+        b.def_var(carry, zero);
+        b.def_var(passes, zero);
+        b.def_var(budget, p[3]);
+        let head = b.create_block();
+        b.ins().jump(head, &[]);
+        b.switch_to_block(head);
         Em {
             b,
             ptr,
@@ -159,6 +182,12 @@ impl<'a, 'b> Em<'a, 'b> {
             stop: None,
             written: 0,
             flags_written: false,
+            n_done,
+            carry,
+            carry_pending: false,
+            budget,
+            passes,
+            head,
         }
     }
 
@@ -335,11 +364,21 @@ impl<'a, 'b> Em<'a, 'b> {
         self.k(m)
     }
 
+    /// `args` end with the access's `meta`: the first call of a later pass
+    /// also charges what the previous pass left (`carry`).
     fn call(&mut self, t: usize, args: &[Value]) -> Value {
         let f = self.b.ins().iconst(self.ptr, self.fns[t]);
         let sig = self.sigs[args.len() - 3];
         let mut all = vec![self.bus];
         all.extend_from_slice(args);
+        if self.carry_pending {
+            self.carry_pending = false;
+            let m = all.len() - 1 - usize::from(t == T_READ16 || t == T_WRITE16);
+            let c = self.b.use_var(self.carry);
+            all[m] = self.b.ins().iadd(all[m], c);
+            let z = self.k(0);
+            self.b.def_var(self.carry, z);
+        }
         let c = self.b.ins().call_indirect(sig, f, &all);
         self.b.inst_results(c)[0]
     }
@@ -412,12 +451,63 @@ impl<'a, 'b> Em<'a, 'b> {
 
     // ---- control ----
 
-    /// Leave the block with prefetch `pf` (an `i32`) after `n` instructions.
+    /// States charged but not yet made a bus call: `acc`, plus the carry
+    /// of the previous pass when no call took it yet.
+    fn residual(&mut self) -> Value {
+        let acc = self.k(i64::from(self.acc));
+        if self.carry_pending {
+            let c = self.b.use_var(self.carry);
+            self.b.ins().iadd(acc, c)
+        } else {
+            acc
+        }
+    }
+
+    /// Leave the block with prefetch `pf` (an `i32`) after `n` instructions
+    /// of this pass: `pf | count << 32 | residual states << 48`.
     fn leave(&mut self, pf: Value, n: usize) {
         let pf = self.b.ins().uextend(I64, pf);
-        let hi = ((n as i64) << 32) | (i64::from(self.acc) << 40);
-        let out = self.b.ins().bor_imm_u(pf, hi);
+        let done = self.b.use_var(self.n_done);
+        let count = self.b.ins().iadd_imm_s(done, n as i64);
+        let count = self.b.ins().uextend(I64, count);
+        let count = self.b.ins().ishl_imm_u(count, 32);
+        let res = self.residual();
+        let res = self.b.ins().uextend(I64, res);
+        let res = self.b.ins().ishl_imm_u(res, 48);
+        let out = self.b.ins().bor(pf, count);
+        let out = self.b.ins().bor(out, res);
         self.b.ins().jump(self.exit, &[out.into()]);
+    }
+
+    /// A Bcc back to the block's start, taken: another pass when the budget
+    /// left covers one (and `limit` passes are not made), else leave.
+    fn loop_back(&mut self, blk: &Block, taken: Value, limit: i64) {
+        let n = blk.insns.len();
+        let max = i64::from(blk.max);
+        let b = self.b.use_var(self.budget);
+        let b = self.b.ins().iadd_imm_s(b, -max);
+        let p = self.b.use_var(self.passes);
+        let p = self.b.ins().iadd_imm_s(p, 1);
+        let fits = self
+            .b
+            .ins()
+            .icmp_imm_u(IntCC::UnsignedGreaterThanOrEqual, b, max);
+        let more = self.b.ins().icmp_imm_u(IntCC::UnsignedLessThan, p, limit);
+        let again = self.b.ins().band(fits, more);
+        let back = self.b.create_block();
+        let out = self.b.create_block();
+        self.b.ins().brif(again, back, &[], out, &[]);
+        self.b.switch_to_block(out);
+        self.leave(taken, n);
+        self.b.switch_to_block(back);
+        let res = self.residual();
+        self.b.def_var(self.carry, res);
+        self.b.def_var(self.budget, b);
+        self.b.def_var(self.passes, p);
+        let done = self.b.use_var(self.n_done);
+        let done = self.b.ins().iadd_imm_s(done, n as i64);
+        self.b.def_var(self.n_done, done);
+        self.b.ins().jump(self.head, &[]);
     }
 
     /// After instruction `n − 1` (not the last): leave when an access asked to.
@@ -436,6 +526,8 @@ impl<'a, 'b> Em<'a, 'b> {
         let mut rest: u32 = blk.max;
         let count = blk.insns.len();
         let mut ended = false;
+        // Each pass starts with the carry of the one before (0 at first).
+        self.carry_pending = true;
         for (k, i) in blk.insns.iter().enumerate() {
             self.pc = i.pc;
             self.rest = rest;
@@ -443,6 +535,11 @@ impl<'a, 'b> Em<'a, 'b> {
             self.stop = None;
             if let Some(pf) = self.insn(i, blk) {
                 self.leave(pf, k + 1);
+                ended = true;
+                break;
+            }
+            if i.op == Op::Bcc {
+                // A loop back to the start: `insn` closed every path.
                 ended = true;
                 break;
             }
@@ -670,6 +767,25 @@ impl<'a, 'b> Em<'a, 'b> {
                 let taken = self.k((i64::from(i.target) << 16) | i64::from(i.tw));
                 let seq = self.k((i64::from(next) << 16) | i64::from(blk.end_w1));
                 let cc = rop;
+                let first = blk.insns[0].pc;
+                if i.target == first && cc != 1 {
+                    // A loop: passes while the budget lasts. The carry and
+                    // count stay well inside their 16-bit fields.
+                    let limit = (30_000 / (i64::from(blk.max) + 1)).clamp(1, 255);
+                    if cc == 0 {
+                        self.loop_back(blk, taken, limit);
+                    } else {
+                        let t = self.condition(cc);
+                        let yes = self.b.create_block();
+                        let no = self.b.create_block();
+                        self.b.ins().brif(t, yes, &[], no, &[]);
+                        self.b.switch_to_block(no);
+                        self.leave(seq, blk.insns.len());
+                        self.b.switch_to_block(yes);
+                        self.loop_back(blk, taken, limit);
+                    }
+                    return None;
+                }
                 return Some(match cc {
                     0 => taken,
                     1 => seq,

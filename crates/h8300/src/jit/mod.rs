@@ -48,8 +48,9 @@ const BLOCK_BASE: u32 = 0x1_0000;
 /// Compiled blocks kept before everything is dropped and compiled again.
 const MAX_BLOCKS: usize = 16 * 1024;
 
-/// A compiled block: `(r, ccr, bus)` → packed `(prefetch, count, residual states)`.
-type BlockFn = unsafe extern "C" fn(*mut u16, *mut u8, *mut u8) -> u64;
+/// A compiled block: `(r, ccr, bus, budget)` → `prefetch | count << 32 |
+/// residual states << 48` (states charged after its last bus call).
+type BlockFn = unsafe extern "C" fn(*mut u16, *mut u8, *mut u8, u64) -> u64;
 
 /// One compiled block.
 #[derive(Clone, Copy)]
@@ -240,14 +241,15 @@ impl Jit {
                 cpu.r.as_mut_ptr(),
                 &mut cpu.ccr,
                 (bus as *mut B).cast::<u8>(),
+                budget,
             )
         };
-        let residual = (out >> 40) as u32;
+        let residual = (out >> 48) as u32;
         if residual != 0 {
             bus.internal(residual);
         }
         cpu.prefetch = out & 0xFFFF_FFFF;
-        let n = (out >> 32) & 0xFF;
+        let n = (out >> 32) & 0xFFFF;
         self.stats.blocks_run += 1;
         self.stats.insns_run += n;
         Some(n)
