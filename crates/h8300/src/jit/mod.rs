@@ -39,8 +39,8 @@ pub(crate) const MAX_INSNS: usize = 32;
 /// stop anyway.
 const MIN_BUDGET: u64 = 16;
 /// Visits of a start address before its block is compiled (cold code runs
-/// interpreted: compiling one block costs a few hundred microseconds).
-const HOT: u32 = 256;
+/// interpreted: compiling one block costs about 250 microseconds).
+const HOT: u32 = 1024;
 /// `map` value: no block starts here (first instruction not compiled).
 const NONE: u32 = u32::MAX;
 /// `map` values from here on are block indices.
@@ -328,6 +328,7 @@ fn new_module() -> Option<JITModule> {
     flags.set("opt_level", "none").ok()?;
     flags.set("use_colocated_libcalls", "false").ok()?;
     flags.set("is_pic", "false").ok()?;
+    flags.set("enable_verifier", "false").ok()?;
     let isa = cranelift_native::builder()
         .ok()?
         .finish(settings::Flags::new(flags))
