@@ -10,6 +10,7 @@
 #               and only built and run here: its code is not read for ours.
 # BUILD_DIR     where the copy is built (default target/brickemu, git-ignored).
 # OUTER         outer passes of the loop (default 2000: 2000 x 65535 x 20 states).
+# RCX_EMU_FEATURES  cargo features of the rcx-emu build (e.g. jit).
 #
 # brickEmu is built as the issue says: SLOW_DOWN 0 in peripherals.h and
 # `make emu CFLAGS='-std=gnu89 -O2 -w'` (no -pg, its C core). It reports
@@ -53,8 +54,8 @@ ROM=$BUILD_DIR/cpu-loop.srec
 # rcx-emu reports it at the end of its 32 ms measuring window (the CPU sleeps then).
 STATES=$(( OUTER * 65535 * 20 + 1000000 ))
 
-# 3. rcx-emu, default release build.
-(cd "$ROOT" && cargo build --release -q -p rcx-emu)
+# 3. rcx-emu, default release build (RCX_EMU_FEATURES=jit: with the JIT).
+(cd "$ROOT" && cargo build --release -q -p rcx-emu ${RCX_EMU_FEATURES:+--features "$RCX_EMU_FEATURES"})
 RCX=$ROOT/target/release/rcx-emu
 
 echo "== machine"
