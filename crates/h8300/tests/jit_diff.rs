@@ -319,6 +319,11 @@ fn the_random_programs_run_compiled() {
             f.mnemonic, f.op
         );
     }
+    let ends = FORMS.iter().filter(|f| ends_block(f.op)).count();
+    eprintln!(
+        "{} body forms and {ends} block-ending forms compiled; {total:?}",
+        forms.len()
+    );
     assert!(forms.len() > 80, "{} forms", forms.len());
     assert!(total.insns_run > 10_000, "{total:?}");
 }
