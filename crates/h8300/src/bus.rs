@@ -99,6 +99,15 @@ pub trait Bus {
         false
     }
 
+    /// Plain memory compiled code may access without a call (see
+    /// [`crate::jit::FastMemory`] for how long it stays valid); `None`
+    /// (the default): none.
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn fast_memory(&mut self) -> Option<crate::jit::FastMemory> {
+        None
+    }
+
     /// Compiled code of the instruction at `pc` is about to make a bus
     /// access (for an owner that reports the PC of faults: `cont` of
     /// `Cpu::run_jit` is not asked inside a block).

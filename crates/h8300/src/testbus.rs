@@ -215,6 +215,28 @@ impl Bus for FlatBus {
         self.watch.set(addr);
     }
 
+    /// All of memory, while accesses are not logged.
+    #[cfg(feature = "jit")]
+    #[inline(always)]
+    fn fast_memory(&mut self) -> Option<crate::jit::FastMemory> {
+        if self.logging {
+            return None;
+        }
+        let all = crate::jit::FastRegion {
+            mem: self.mem.as_mut_ptr(),
+            base: 0,
+            len: 0x1_0000,
+            write_len: 0x1_0000,
+            byte_states: u32::try_from(self.byte_cost).ok()?,
+            word_states: u32::try_from(self.word_cost).ok()?,
+        };
+        Some(crate::jit::FastMemory {
+            now: &mut self.states,
+            watch: self.watch.bits(),
+            regions: [all, crate::jit::FastRegion::NONE],
+        })
+    }
+
     #[cfg(feature = "jit")]
     #[inline(always)]
     fn code_dirty(&self) -> bool {

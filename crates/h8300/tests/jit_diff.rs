@@ -27,6 +27,10 @@ const CODE: u16 = 0x1000;
 struct LogBus {
     inner: FlatBus,
     log: Vec<(u64, Access)>,
+    /// Offer all of memory to compiled code ([`Bus::fast_memory`]): its
+    /// accesses are then not logged, so only states, registers and memory
+    /// are compared.
+    fast: bool,
 }
 
 impl Bus for LogBus {
@@ -78,6 +82,13 @@ impl Bus for LogBus {
     }
     fn take_code_dirty(&mut self) -> bool {
         self.inner.take_code_dirty()
+    }
+    fn fast_memory(&mut self) -> Option<h8300::jit::FastMemory> {
+        if self.fast {
+            self.inner.fast_memory()
+        } else {
+            None
+        }
     }
 }
 
@@ -172,6 +183,7 @@ fn differential(
     ccr: u8,
     seed: u64,
     external: bool,
+    fast: bool,
     steps: &[u8],
 ) -> Result<(h8300::jit::JitStats, Option<u32>), TestCaseError> {
     let mut flat = if external {
@@ -188,9 +200,11 @@ fn differential(
     let mut abus = LogBus {
         inner: flat,
         log: Vec::new(),
+        fast: false,
     };
     a.jump(&mut abus, CODE);
     let (mut b, mut bbus) = (a.clone(), abus.clone());
+    bbus.fast = fast;
     let mut jit = Jit::new();
     // Compile on the second visit, so short runs run compiled.
     jit.set_threshold(2);
@@ -217,7 +231,9 @@ fn differential(
         }
         prop_assert_eq!(state(&a), state(&b), "slice {}: registers", i);
         prop_assert_eq!(abus.inner.states, bbus.inner.states, "slice {}: states", i);
-        prop_assert_eq!(&abus.log, &bbus.log, "slice {}: data accesses", i);
+        if !fast {
+            prop_assert_eq!(&abus.log, &bbus.log, "slice {}: data accesses", i);
+        }
         prop_assert!(
             abus.inner.mem[..] == bbus.inner.mem[..],
             "slice {}: memory",
@@ -251,6 +267,7 @@ proptest! {
         ccr in any::<u8>(),
         seed in any::<u64>(),
         external in any::<bool>(),
+        fast in any::<bool>(),
         steps in prop::collection::vec(any::<u8>(), 150..250),
     ) {
         let words = program(&body, kind, r);
@@ -273,7 +290,7 @@ proptest! {
             }
             _ => {}
         }
-        differential(&words, regs, ccr, seed, external, &steps)?;
+        differential(&words, regs, ccr, seed, external, fast, &steps)?;
     }
 }
 
@@ -303,10 +320,16 @@ fn the_random_programs_run_compiled() {
                 *r = 0x8000 | (next() as u16 & 0x3FFE);
             }
             let steps: Vec<u8> = (0..200).map(|_| next() as u8).collect();
-            let (s, len) = differential(&words, regs, next() as u8, next(), case % 2 == 1, &steps)
-                .unwrap_or_else(|e| {
-                    panic!("form {} ({:?}) in {words:04x?}: {e}", f.mnemonic, f.op)
-                });
+            let (s, len) = differential(
+                &words,
+                regs,
+                next() as u8,
+                next(),
+                case % 2 == 1,
+                case % 4 >= 2,
+                &steps,
+            )
+            .unwrap_or_else(|e| panic!("form {} ({:?}) in {words:04x?}: {e}", f.mnemonic, f.op));
             total.compiled += s.compiled;
             total.insns_run += s.insns_run;
             seen.push((words, len));

@@ -814,6 +814,40 @@ impl<E: External> Bus for McuBus<E> {
         self.watch.set(addr);
     }
 
+    /// The on-chip RAM (while SYSCR.RAME maps it) and the board's SRAM
+    /// when it offers it (writable below its write limit), as the
+    /// accesses above treat them.
+    #[cfg(feature = "jit")]
+    fn fast_memory(&mut self) -> Option<h8300::jit::FastMemory> {
+        use h8300::jit::FastRegion;
+        let ram = FastRegion {
+            mem: self.ram.as_mut_ptr(),
+            base: u32::from(RAM_START),
+            len: self.ram_len as u32,
+            write_len: self.ram_len as u32,
+            byte_states: ONCHIP_STATES as u32,
+            word_states: ONCHIP_STATES as u32,
+        };
+        let limit = self.ext.sram_write_limit();
+        let (byte, word) = (self.ext_byte as u32, self.ext_word as u32);
+        let sram = match self.ext.sram() {
+            Some(m) => FastRegion {
+                mem: m.as_mut_ptr(),
+                base: u32::from(EXT_RAM_START),
+                len: u32::from(RESERVED_START - EXT_RAM_START),
+                write_len: u32::from(limit.clamp(EXT_RAM_START, RESERVED_START) - EXT_RAM_START),
+                byte_states: byte,
+                word_states: word,
+            },
+            None => FastRegion::NONE,
+        };
+        Some(h8300::jit::FastMemory {
+            now: &mut self.now,
+            watch: self.watch.bits(),
+            regions: [ram, sram],
+        })
+    }
+
     #[cfg(feature = "jit")]
     #[inline(always)]
     fn code_dirty(&self) -> bool {

@@ -5,7 +5,9 @@
 
 use cranelift_codegen::ir::condcodes::IntCC;
 use cranelift_codegen::ir::types::{I32, I64};
-use cranelift_codegen::ir::{AbiParam, InstBuilder, MemFlagsData, SigRef, Type, Value};
+use cranelift_codegen::ir::{
+    AbiParam, Block as CBlock, InstBuilder, MemFlagsData, SigRef, Type, Value,
+};
 use cranelift_codegen::Context;
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext, Variable};
 use cranelift_jit::JITModule;
@@ -16,7 +18,7 @@ use crate::Bus;
 
 use super::scan::{writes, Block, Insn, N_BRANCH, N_MULDIV, N_POSTINC};
 use super::tramp::{self, STOP};
-use super::BlockFn;
+use super::{BlockFn, FastMemory, FastRegion};
 
 /// Flag variables, in CCR bit order from the top.
 const FH: usize = 0;
@@ -38,12 +40,14 @@ pub(super) fn compile<B: Bus>(
     ctx: &mut Context,
     fctx: &mut FunctionBuilderContext,
     blk: &Block,
+    fast: &FastMemory,
 ) -> Option<BlockFn> {
     module.clear_context(ctx);
     let ptr = module.target_config().pointer_type();
     let mut sig = module.make_signature();
     sig.params.extend([AbiParam::new(ptr); 3]);
     sig.params.push(AbiParam::new(I64));
+    sig.params.push(AbiParam::new(ptr));
     sig.returns.push(AbiParam::new(I64));
     ctx.func.signature = sig.clone();
     let id = module.declare_anonymous_function(&sig).ok()?;
@@ -63,6 +67,7 @@ pub(super) fn compile<B: Bus>(
             b.import_signature(s5),
         ];
         let mut em = Em::new(&mut b, ptr, sigs);
+        em.fast_regions = fast.regions.map(|r| (r.base, r.len, r.write_len));
         em.fns = [
             tramp::read8::<B> as *const () as i64,
             tramp::write8::<B> as *const () as i64,
@@ -86,6 +91,30 @@ pub(super) fn compile<B: Bus>(
     Some(unsafe { std::mem::transmute::<*const u8, BlockFn>(p) })
 }
 
+/// Field offsets of `FastMemory` and `FastRegion` (`repr(C)`).
+const FM_NOW: i32 = 0;
+const FM_WATCH: i32 = 8;
+const FM_REGIONS: i32 = 16;
+const FR_SIZE: i32 = std::mem::size_of::<FastRegion>() as i32;
+const FR_MEM: i32 = 0;
+const FR_BASE: i32 = 8;
+const FR_LEN: i32 = 12;
+const FR_WRITE_LEN: i32 = 16;
+const FR_BYTE: i32 = 20;
+const FR_WORD: i32 = 24;
+const _: () = {
+    use std::mem::offset_of;
+    assert!(offset_of!(FastMemory, now) == FM_NOW as usize);
+    assert!(offset_of!(FastMemory, watch) == FM_WATCH as usize);
+    assert!(offset_of!(FastMemory, regions) == FM_REGIONS as usize);
+    assert!(offset_of!(FastRegion, mem) == FR_MEM as usize);
+    assert!(offset_of!(FastRegion, base) == FR_BASE as usize);
+    assert!(offset_of!(FastRegion, len) == FR_LEN as usize);
+    assert!(offset_of!(FastRegion, write_len) == FR_WRITE_LEN as usize);
+    assert!(offset_of!(FastRegion, byte_states) == FR_BYTE as usize);
+    assert!(offset_of!(FastRegion, word_states) == FR_WORD as usize);
+};
+
 /// Trampoline indices in `Em::fns`.
 const T_READ8: usize = 0;
 const T_WRITE8: usize = 1;
@@ -102,6 +131,8 @@ struct Em<'a, 'b> {
     r: [Variable; 8],
     f: [Variable; 5],
     bus: Value,
+    /// The block's `FastMemory`.
+    fast: Value,
     regs: Value,
     ccr_ptr: Value,
     /// CCR bits kept as they came in.
@@ -127,6 +158,12 @@ struct Em<'a, 'b> {
     budget: Variable,
     passes: Variable,
     head: cranelift_codegen::ir::Block,
+    /// The fast regions compiled for (`base`, `len`, `write_len`): an access to an address
+    /// known now goes inline or through the bus without a run-time check
+    /// (a change of the region drops the blocks).
+    fast_regions: [(u32, u32, u32); 2],
+    /// The address of the next access, when known now (`@aa:8`, `@aa:16`).
+    known: Option<u16>,
 }
 
 impl<'a, 'b> Em<'a, 'b> {
@@ -172,6 +209,7 @@ impl<'a, 'b> Em<'a, 'b> {
             r,
             f,
             bus: p[2],
+            fast: p[4],
             regs: p[0],
             ccr_ptr: p[1],
             ccr_kept,
@@ -188,6 +226,8 @@ impl<'a, 'b> Em<'a, 'b> {
             budget,
             passes,
             head,
+            fast_regions: [(0, 0, 0); 2],
+            known: None,
         }
     }
 
@@ -357,28 +397,29 @@ impl<'a, 'b> Em<'a, 'b> {
 
     // ---- bus calls ----
 
+    /// The `meta` of the next bus access: the states to charge first
+    /// (`acc`, and on the first access of a later pass the carry of the one
+    /// before) and the worst case left.
     fn meta(&mut self) -> Value {
         debug_assert!(self.acc < 0x1_0000 && self.rest < 0x1_0000);
         let m = i64::from(self.acc) | (i64::from(self.rest) << 16);
         self.acc = 0;
-        self.k(m)
+        let m = self.k(m);
+        if !self.carry_pending {
+            return m;
+        }
+        self.carry_pending = false;
+        let c = self.b.use_var(self.carry);
+        let z = self.k(0);
+        self.b.def_var(self.carry, z);
+        self.b.ins().iadd(m, c)
     }
 
-    /// `args` end with the access's `meta`: the first call of a later pass
-    /// also charges what the previous pass left (`carry`).
     fn call(&mut self, t: usize, args: &[Value]) -> Value {
         let f = self.b.ins().iconst(self.ptr, self.fns[t]);
         let sig = self.sigs[args.len() - 3];
         let mut all = vec![self.bus];
         all.extend_from_slice(args);
-        if self.carry_pending {
-            self.carry_pending = false;
-            let m = all.len() - 1 - usize::from(t == T_READ16 || t == T_WRITE16);
-            let c = self.b.use_var(self.carry);
-            all[m] = self.b.ins().iadd(all[m], c);
-            let z = self.k(0);
-            self.b.def_var(self.carry, z);
-        }
         let c = self.b.ins().call_indirect(sig, f, &all);
         self.b.inst_results(c)[0]
     }
@@ -392,10 +433,178 @@ impl<'a, 'b> Em<'a, 'b> {
         });
     }
 
+    /// Load a field of the block's `FastMemory` (`region` None: its header).
+    fn fast_field(&mut self, ty: Type, region: Option<usize>, offset: i32) -> Value {
+        let at = region.map_or(0, |r| FM_REGIONS + FR_SIZE * r as i32) + offset;
+        self.b
+            .ins()
+            .load(ty, MemFlagsData::trusted(), self.fast, at)
+    }
+
+    /// Branch to `slow` when the write to `addr` hits a word the watch marks.
+    fn watch_check(&mut self, addr: Value, slow: CBlock) {
+        // CodeWatch: bit (addr >> 1) of the 64-bit words.
+        let w = self.b.ins().ushr_imm_u(addr, 1);
+        let wi = self.b.ins().ushr_imm_u(w, 6);
+        let wi = self.b.ins().uextend(I64, wi);
+        let wi = self.b.ins().ishl_imm_u(wi, 3);
+        let bits = self.fast_field(self.ptr, None, FM_WATCH);
+        let at = self.b.ins().iadd(bits, wi);
+        let word = self.b.ins().load(I64, MemFlagsData::trusted(), at, 0);
+        let sh = self.b.ins().band_imm_u(w, 63);
+        let sh = self.b.ins().uextend(I64, sh);
+        let bit = self.b.ins().ushr(word, sh);
+        let bit = self.b.ins().band_imm_u(bit, 1);
+        let ok = self.b.create_block();
+        self.b.ins().brif(bit, slow, &[], ok, &[]);
+        self.b.switch_to_block(ok);
+    }
+
+    /// The access in region `r` at offset `off`: charge `meta`'s states and
+    /// the access's, then load (the value) or store (0).
+    fn fast_do(
+        &mut self,
+        r: usize,
+        off: Value,
+        value: Option<Value>,
+        word: bool,
+        meta: Value,
+    ) -> Value {
+        let now_p = self.fast_field(self.ptr, None, FM_NOW);
+        let now = self.b.ins().load(I64, MemFlagsData::trusted(), now_p, 0);
+        let pre = self.b.ins().band_imm_u(meta, 0xFFFF);
+        let cost = self.fast_field(I32, Some(r), if word { FR_WORD } else { FR_BYTE });
+        let add = self.b.ins().iadd(pre, cost);
+        let add = self.b.ins().uextend(I64, add);
+        let now = self.b.ins().iadd(now, add);
+        self.b.ins().store(MemFlagsData::trusted(), now, now_p, 0);
+        let mem = self.fast_field(self.ptr, Some(r), FR_MEM);
+        let off = self.b.ins().uextend(self.ptr, off);
+        let at = self.b.ins().iadd(mem, off);
+        let t = MemFlagsData::trusted();
+        match (value, word) {
+            (None, false) => self.b.ins().uload8(I32, t, at, 0),
+            (None, true) => {
+                let hi = self.b.ins().uload8(I32, t, at, 0);
+                let lo = self.b.ins().uload8(I32, t, at, 1);
+                let hi = self.b.ins().ishl_imm_u(hi, 8);
+                self.b.ins().bor(hi, lo)
+            }
+            (Some(v), false) => {
+                self.b.ins().istore8(t, v, at, 0);
+                self.k(0)
+            }
+            (Some(v), true) => {
+                let hi = self.b.ins().ushr_imm_u(v, 8);
+                self.b.ins().istore8(t, hi, at, 0);
+                self.b.ins().istore8(t, v, at, 1);
+                self.k(0)
+            }
+        }
+    }
+
+    /// Whether region `r` (as compiled for) holds an access of the known
+    /// address `a`: its offset.
+    fn known_in(&self, r: usize, a: u16, word: bool, write: bool) -> Option<u32> {
+        let (base, len, write_len) = self.fast_regions[r];
+        let lim = if write { write_len } else { len };
+        let off = u32::from(a).wrapping_sub(base);
+        let last = if word { off | 1 } else { off };
+        (last < lim && !(word && a & 1 != 0)).then_some(off)
+    }
+
+    /// One data access: to fast memory inline, else through trampoline `t`
+    /// with `args` (which hold `meta`). The trampoline's result (the value
+    /// and the stop bit), or the value.
+    fn access(
+        &mut self,
+        t: usize,
+        addr: Value,
+        value: Option<Value>,
+        word: bool,
+        args: &[Value],
+        meta: Value,
+    ) -> Value {
+        let write = value.is_some();
+        let regions: Vec<(usize, Option<u32>)> = match self.known.take() {
+            Some(a) => {
+                match (0..2).find_map(|r| self.known_in(r, a, word, write).map(|o| (r, o))) {
+                    // A known address: decided now (a change of the regions
+                    // drops the blocks).
+                    Some((r, off)) => vec![(r, Some(off))],
+                    None => return self.call(t, args),
+                }
+            }
+            None => (0..2)
+                .filter(|&r| self.fast_regions[r].1 != 0)
+                .map(|r| (r, None))
+                .collect(),
+        };
+        if regions.is_empty() {
+            return self.call(t, args);
+        }
+        if let [(r, Some(off))] = regions[..] {
+            if !write {
+                let off = self.k(i64::from(off));
+                return self.fast_do(r, off, None, word, meta);
+            }
+        }
+        let slow = self.b.create_block();
+        let join = self.b.create_block();
+        self.b.append_block_param(join, I32);
+        let n = regions.len();
+        for (i, (r, known)) in regions.into_iter().enumerate() {
+            let off = match known {
+                Some(o) => self.k(i64::from(o)),
+                None => {
+                    let base = self.fast_field(I32, Some(r), FR_BASE);
+                    let lim =
+                        self.fast_field(I32, Some(r), if write { FR_WRITE_LEN } else { FR_LEN });
+                    let off = self.b.ins().isub(addr, base);
+                    let inside = if word {
+                        let last = self.b.ins().bor_imm_u(off, 1);
+                        let inside = self.b.ins().icmp(IntCC::UnsignedLessThan, last, lim);
+                        let odd = self.b.ins().band_imm_u(addr, 1);
+                        let even = self.b.ins().icmp_imm_u(IntCC::Equal, odd, 0);
+                        self.b.ins().band(inside, even)
+                    } else {
+                        self.b.ins().icmp(IntCC::UnsignedLessThan, off, lim)
+                    };
+                    let body = self.b.create_block();
+                    let next = if i + 1 == n {
+                        slow
+                    } else {
+                        self.b.create_block()
+                    };
+                    self.b.ins().brif(inside, body, &[], next, &[]);
+                    self.b.switch_to_block(body);
+                    if write {
+                        self.watch_check(addr, slow);
+                    }
+                    let res = self.fast_do(r, off, value, word, meta);
+                    self.b.ins().jump(join, &[res.into()]);
+                    if next != slow {
+                        self.b.switch_to_block(next);
+                    }
+                    continue;
+                }
+            };
+            // A known address in region `r`, a write: only the watch check.
+            self.watch_check(addr, slow);
+            let res = self.fast_do(r, off, value, word, meta);
+            self.b.ins().jump(join, &[res.into()]);
+        }
+        self.b.switch_to_block(slow);
+        let r = self.call(t, args);
+        self.b.ins().jump(join, &[r.into()]);
+        self.b.switch_to_block(join);
+        self.b.block_params(join)[0]
+    }
+
     fn read8(&mut self, addr: Value) -> Value {
         let pc = self.k(i64::from(self.pc));
         let m = self.meta();
-        let res = self.call(T_READ8, &[addr, pc, m]);
+        let res = self.access(T_READ8, addr, None, false, &[addr, pc, m], m);
         self.note_stop(res);
         self.b.ins().band_imm_u(res, 0xFF)
     }
@@ -403,7 +612,7 @@ impl<'a, 'b> Em<'a, 'b> {
     fn write8(&mut self, addr: Value, v: Value) {
         let pc = self.k(i64::from(self.pc));
         let m = self.meta();
-        let res = self.call(T_WRITE8, &[addr, v, pc, m]);
+        let res = self.access(T_WRITE8, addr, Some(v), false, &[addr, v, pc, m], m);
         self.note_stop(res);
     }
 
@@ -411,7 +620,7 @@ impl<'a, 'b> Em<'a, 'b> {
         let pc = self.k(i64::from(self.pc));
         let m = self.meta();
         let s = self.k(i64::from(stack));
-        let res = self.call(T_READ16, &[addr, pc, m, s]);
+        let res = self.access(T_READ16, addr, None, true, &[addr, pc, m, s], m);
         self.note_stop(res);
         self.b.ins().band_imm_u(res, 0xFFFF)
     }
@@ -420,7 +629,7 @@ impl<'a, 'b> Em<'a, 'b> {
         let pc = self.k(i64::from(self.pc));
         let m = self.meta();
         let s = self.k(i64::from(stack));
-        let res = self.call(T_WRITE16, &[addr, v, pc, m, s]);
+        let res = self.access(T_WRITE16, addr, Some(v), true, &[addr, v, pc, m, s], m);
         self.note_stop(res);
     }
 
@@ -716,12 +925,14 @@ impl<'a, 'b> Em<'a, 'b> {
             }
             Op::LoadAbs8 => {
                 let a = self.k(ABS8_PAGE | imm);
+                self.known = Some((ABS8_PAGE | imm) as u16);
                 let v = self.read8(a);
                 self.logic8(rop, v);
             }
             Op::StoreAbs8 => {
                 let v = self.r8(rop);
                 let a = self.k(ABS8_PAGE | imm);
+                self.known = Some((ABS8_PAGE | imm) as u16);
                 self.write8(a, v);
                 self.logic_flags8(v);
             }
@@ -750,15 +961,19 @@ impl<'a, 'b> Em<'a, 'b> {
             }
             Op::Prefix => {
                 let (op, num) = i.bit?;
-                let ea = if w1 & 0x0200 != 0 {
+                let abs = w1 & 0x0200 != 0;
+                let ea = if abs {
                     self.k(ABS8_PAGE | imm)
                 } else {
                     self.reg(rs)
                 };
+                let known = abs.then_some((ABS8_PAGE | imm) as u16);
                 let bit = self.bit_number(num, (i.w2 >> 4) & 0xF);
+                self.known = known;
                 let v = self.read8(ea);
                 self.acc += i.c4;
                 if let Some(nv) = self.bit_apply(op, bit, v) {
+                    self.known = known;
                     self.write8(ea, nv);
                 }
             }
@@ -885,6 +1100,7 @@ impl<'a, 'b> Em<'a, 'b> {
             }
             _ => {
                 self.acc += i.c4;
+                self.known = Some(i.w2);
                 self.k(i64::from(i.w2))
             }
         }

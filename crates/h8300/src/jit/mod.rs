@@ -48,9 +48,68 @@ const BLOCK_BASE: u32 = 0x1_0000;
 /// Compiled blocks kept before everything is dropped and compiled again.
 const MAX_BLOCKS: usize = 16 * 1024;
 
-/// A compiled block: `(r, ccr, bus, budget)` → `prefetch | count << 32 |
-/// residual states << 48` (states charged after its last bus call).
-type BlockFn = unsafe extern "C" fn(*mut u16, *mut u8, *mut u8, u64) -> u64;
+/// A compiled block: `(r, ccr, bus, budget, fast)` → `prefetch | count << 32
+/// | residual states << 48` (states charged after its last bus call).
+type BlockFn = unsafe extern "C" fn(*mut u16, *mut u8, *mut u8, u64, *const FastMemory) -> u64;
+
+/// Plain memory compiled code reads and writes without a bus call
+/// ([`Bus::fast_memory`]): up to two [`FastRegion`]s, the bus's clock at
+/// `now` (each access adds its states) and the bits of [`CodeWatch`] at
+/// `watch` (a write to a marked word, an odd word address or any address
+/// outside the regions goes through the bus). The JIT asks for it at the
+/// start of each `run_jit` and after every `take_code_dirty` that is true: a
+/// bus must make that true whenever a region moves or its costs change.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct FastMemory {
+    /// The bus's state counter.
+    pub now: *mut u64,
+    /// [`CodeWatch::bits`] (32 K bits, one per word).
+    pub watch: *const u64,
+    /// The regions (`len` 0: unused).
+    pub regions: [FastRegion; 2],
+}
+
+/// One region of [`FastMemory`]: `len` bytes from address `base` at `mem`,
+/// the first `write_len` of them writable, each access costing
+/// `byte_states` or `word_states`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FastRegion {
+    /// The first byte.
+    pub mem: *mut u8,
+    /// Address of the first byte.
+    pub base: u32,
+    /// Bytes readable.
+    pub len: u32,
+    /// Bytes writable (from `base`).
+    pub write_len: u32,
+    /// States of a byte access there.
+    pub byte_states: u32,
+    /// States of a word access there.
+    pub word_states: u32,
+}
+
+impl FastRegion {
+    /// No region.
+    pub const NONE: FastRegion = FastRegion {
+        mem: std::ptr::null_mut(),
+        base: 0,
+        len: 0,
+        write_len: 0,
+        byte_states: 0,
+        word_states: 0,
+    };
+}
+
+impl FastMemory {
+    /// No fast memory: every access goes through the bus.
+    pub const NONE: FastMemory = FastMemory {
+        now: std::ptr::null_mut(),
+        watch: std::ptr::null(),
+        regions: [FastRegion::NONE; 2],
+    };
+}
 
 /// One compiled block.
 #[derive(Clone, Copy)]
@@ -98,11 +157,15 @@ pub struct Jit {
     fctx: cranelift_frontend::FunctionBuilderContext,
     /// Set when the host cannot run Cranelift code: interpret only.
     broken: bool,
+    /// The bus's fast memory, asked at the start of each run and after
+    /// every change of the memory map (which makes `take_code_dirty` true).
+    fast: FastMemory,
 }
 
 // SAFETY: the JIT's code and data are owned by `module` alone; nothing is
 // shared with another thread, and the code pointers are only called by the
-// owner of `&mut Jit`.
+// owner of `&mut Jit`. `fast` points into the bus only during `run_jit`,
+// which asks for it again at its start.
 unsafe impl Send for Jit {}
 
 impl Default for Jit {
@@ -146,6 +209,7 @@ impl Jit {
             ctx: None,
             fctx: cranelift_frontend::FunctionBuilderContext::new(),
             broken: false,
+            fast: FastMemory::NONE,
         }
     }
 
@@ -177,6 +241,22 @@ impl Jit {
         self.ctx = None;
     }
 
+    /// Ask the bus for its fast memory; blocks compiled for another region
+    /// or other costs are dropped (they decided accesses to known
+    /// addresses for the old one).
+    #[inline]
+    fn refresh_fast<B: Bus>(&mut self, bus: &mut B) {
+        let f = bus.fast_memory().unwrap_or(FastMemory::NONE);
+        let key = |f: &FastMemory| {
+            f.regions
+                .map(|r| (r.base, r.len, r.write_len, r.byte_states, r.word_states))
+        };
+        if key(&f) != key(&self.fast) {
+            self.flush();
+        }
+        self.fast = f;
+    }
+
     /// Drop every block.
     pub fn flush(&mut self) {
         if !self.blocks.is_empty() || !self.map.is_empty() {
@@ -201,6 +281,8 @@ impl Jit {
     fn try_block<B: Bus>(&mut self, cpu: &mut Cpu, bus: &mut B) -> Option<u64> {
         if bus.take_code_dirty() {
             self.flush();
+            // The memory map may have changed (SYSCR.RAME).
+            self.refresh_fast(bus);
         }
         let budget = bus.run_budget();
         if budget < MIN_BUDGET {
@@ -234,14 +316,18 @@ impl Jit {
             return None;
         }
         // SAFETY: `f` was compiled by `emit` for bus type `B` (checked by
-        // `key`) and reads and writes only the eight registers, the CCR byte
-        // and, through the trampolines, the bus behind the pointer.
+        // `key`) and reads and writes only the eight registers, the CCR byte,
+        // the bus behind the pointer (through the trampolines) and the
+        // memory and clock `fast` names, which the bus handed out at the
+        // start of this `run_jit` (the bus is borrowed for all of it, so
+        // they did not move) or after the last change of its memory map.
         let out = unsafe {
             (b.f)(
                 cpu.r.as_mut_ptr(),
                 &mut cpu.ccr,
                 (bus as *mut B).cast::<u8>(),
                 budget,
+                &self.fast,
             )
         };
         let residual = (out >> 48) as u32;
@@ -283,9 +369,10 @@ impl Jit {
         let t0 = std::time::Instant::now();
         let mut ctx = self.ctx.take();
         let mut fctx = std::mem::take(&mut self.fctx);
+        let fast = self.fast;
         let f = self.module().and_then(|module| {
             let ctx = ctx.get_or_insert_with(|| cranelift_module::Module::make_context(module));
-            emit::compile::<B>(module, ctx, &mut fctx, &block)
+            emit::compile::<B>(module, ctx, &mut fctx, &block, &fast)
         });
         self.ctx = ctx;
         self.fctx = fctx;
@@ -362,6 +449,7 @@ impl Cpu {
             self.sync_pc();
         }
         self.blocked = false;
+        jit.refresh_fast(bus);
         let tables = self.tables;
         let mut n = 0;
         let out = loop {

@@ -27,6 +27,15 @@ impl CodeWatch {
             .is_some_and(|w| (w >> (i & 63)) & 1 != 0)
     }
 
+    /// The bits, one per word (allocated here if not yet), for compiled
+    /// code that tests them itself ([`crate::jit::FastMemory`]).
+    pub fn bits(&mut self) -> *const u64 {
+        if self.bits.is_empty() {
+            self.bits = vec![0; 0x8000 / 64];
+        }
+        self.bits.as_ptr()
+    }
+
     /// Forget every watch.
     pub fn clear(&mut self) {
         self.bits.fill(0);
