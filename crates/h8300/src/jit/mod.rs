@@ -1,15 +1,17 @@
 //! A JIT for straight-line blocks of H8/300 code (feature `jit`; docs/cpu.md,
 //! "Issue 9, JIT prototype"). The interpreter stays the reference: a block
 //! runs compiled only when it gives the same bus accesses at the same state
-//! counts, else the instruction goes through [`Cpu::execute`] as usual.
+//! counts, else the instruction goes through the interpreter as usual.
 //!
-//! A block ([`scan`]) is a run of up to [`MAX_INSNS`] common instructions
+//! A block (`scan.rs`) is a run of up to 32 common instructions
 //! from memory whose fetches are plain ([`Bus::fetch_cost`]), ending before
-//! anything else or after one branch, call or return. [`emit`] turns it into
+//! anything else or after one branch, call or return. `emit.rs` turns it into
 //! one Cranelift function that keeps R0–R7 and the five flags in host
 //! registers, adds up fetch and internal states at compile time and charges
-//! them (through a call into the bus, [`tramp`]) right before each data
-//! access, so every access sees the state count the interpreter gives it.
+//! them right before each data access (inline for plain memory the bus
+//! offers, [`FastMemory`], else through a call into the bus, `tramp.rs`), so
+//! every access sees the state count the interpreter gives it. A block that
+//! branches back to its start loops while the budget covers another pass.
 //! A block is entered only when the owner's budget ([`Bus::run_budget`])
 //! covers its worst case, so no boundary inside it could have stopped the
 //! interpreter; after any access that shortens the budget (or writes
