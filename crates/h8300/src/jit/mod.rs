@@ -41,8 +41,9 @@ pub(crate) const MAX_INSNS: usize = 32;
 /// stop anyway.
 const MIN_BUDGET: u64 = 16;
 /// Visits of a start address before its block is compiled (cold code runs
-/// interpreted: compiling one block costs about 250 microseconds).
-const HOT: u32 = 1024;
+/// interpreted: compiling one block costs 250–350 microseconds, roughly what
+/// 10,000 runs of a short block save; measured best of 1 K, 8 K and 32 K).
+const HOT: u32 = 32768;
 /// `map` value: no block starts here (first instruction not compiled).
 const NONE: u32 = u32::MAX;
 /// `map` values from here on are block indices.
