@@ -455,11 +455,16 @@ impl Cpu {
         jit.refresh_fast(bus);
         let tables = self.tables;
         let mut n = 0;
+        // Blocks are looked up where one may start: at the start of the
+        // run, after a block, and after an interpreted instruction that
+        // ends blocks or is never compiled ([`scan::starts_after`]).
+        let mut look = true;
         let out = loop {
-            match jit.try_block(self, bus) {
+            match look.then(|| jit.try_block(self, bus)).flatten() {
                 Some(k) => n += k,
                 None => {
                     n += 1;
+                    look = scan::starts_after(tables.l1[usize::from(self.prefetch as u16)]);
                     if self.execute(bus, tables) {
                         break self.outcome;
                     }

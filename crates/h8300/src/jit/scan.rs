@@ -85,6 +85,16 @@ pub(super) fn compiles(op: Op) -> bool {
     role(op).is_some()
 }
 
+/// Whether the instruction after `op` starts a block of its own: `op` ends
+/// blocks (a branch, call or return) or is never compiled. After any other
+/// interpreted instruction the next one is inside the would-be block that
+/// just did not run, and looking it up would only grow a block per
+/// address.
+#[inline(always)]
+pub(super) fn starts_after(op: Op) -> bool {
+    role(op) != Some(Role::Plain)
+}
+
 pub(super) fn ends_block(op: Op) -> bool {
     role(op) == Some(Role::Last)
 }
