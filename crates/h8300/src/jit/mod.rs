@@ -160,6 +160,8 @@ pub struct Jit {
     fctx: cranelift_frontend::FunctionBuilderContext,
     /// Set when the host cannot run Cranelift code: interpret only.
     broken: bool,
+    /// [`scan::starts_after`] of every op (one load per interpreted instruction).
+    starts: [bool; 256],
     /// The bus's fast memory, asked at the start of each run and after
     /// every change of the memory map (which makes `take_code_dirty` true).
     fast: FastMemory,
@@ -213,6 +215,7 @@ impl Jit {
             fctx: cranelift_frontend::FunctionBuilderContext::new(),
             broken: false,
             fast: FastMemory::NONE,
+            starts: starts_table(),
         }
     }
 
@@ -282,36 +285,43 @@ impl Jit {
     /// budget allows: the instructions it ran, else `None` (nothing done).
     #[inline]
     fn try_block<B: Bus>(&mut self, cpu: &mut Cpu, bus: &mut B) -> Option<u64> {
+        let pc = (cpu.prefetch >> 16) as u16;
+        if pc & 1 != 0 {
+            return None;
+        }
+        if self.map.is_empty() {
+            self.map = vec![0; 0x8000];
+        }
+        // Visits of cold code are counted before anything else is asked:
+        // no block runs there, so the checks below can wait for one that may.
+        let slot = usize::from(pc >> 1);
+        let v = self.map[slot];
+        if v == NONE {
+            return None;
+        }
+        if v < BLOCK_BASE && v + 1 < self.hot {
+            self.map[slot] = v + 1;
+            return None;
+        }
         if bus.take_code_dirty() {
+            // Every block is dropped (the map with them): count again.
             self.flush();
             // The memory map may have changed (SYSCR.RAME).
             self.refresh_fast(bus);
+            return None;
         }
         let budget = bus.run_budget();
         if budget < MIN_BUDGET {
-            return None;
-        }
-        let pc = (cpu.prefetch >> 16) as u16;
-        if pc & 1 != 0 {
             return None;
         }
         let key = tramp::key::<B>();
         if key != self.key {
             self.flush();
             self.key = key;
+            return None;
         }
-        if self.map.is_empty() {
-            self.map = vec![0; 0x8000];
-        }
-        let slot = usize::from(pc >> 1);
-        let v = self.map[slot];
-        let b = if v >= BLOCK_BASE && v != NONE {
+        let b = if v >= BLOCK_BASE {
             self.blocks[(v - BLOCK_BASE) as usize]
-        } else if v == NONE {
-            return None;
-        } else if v + 1 < self.hot {
-            self.map[slot] = v + 1;
-            return None;
         } else {
             self.compile(bus, cpu, pc)?
         };
@@ -411,6 +421,15 @@ pub fn ends_block(op: crate::table::Op) -> bool {
     scan::ends_block(op)
 }
 
+/// [`scan::starts_after`] for every op the dispatch table holds.
+fn starts_table() -> [bool; 256] {
+    let mut t = [true; 256];
+    for &op in crate::table::tables().l1.iter() {
+        t[op as usize] = scan::starts_after(op);
+    }
+    t
+}
+
 /// A JIT module for the host, `None` when Cranelift does not support it.
 fn new_module() -> Option<JITModule> {
     use cranelift_codegen::settings::{self, Configurable};
@@ -464,7 +483,7 @@ impl Cpu {
                 Some(k) => n += k,
                 None => {
                     n += 1;
-                    look = scan::starts_after(tables.l1[usize::from(self.prefetch as u16)]);
+                    look = jit.starts[tables.l1[usize::from(self.prefetch as u16)] as usize];
                     if self.execute(bus, tables) {
                         break self.outcome;
                     }
