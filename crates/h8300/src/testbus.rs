@@ -46,8 +46,6 @@ pub struct FlatBus {
     /// Words compiled code depends on, and whether one was written.
     #[cfg(feature = "jit")]
     watch: crate::jit::CodeWatch,
-    #[cfg(feature = "jit")]
-    code_dirty: bool,
 }
 
 impl std::fmt::Debug for FlatBus {
@@ -82,8 +80,6 @@ impl FlatBus {
             deadline: 0,
             #[cfg(feature = "jit")]
             watch: crate::jit::CodeWatch::default(),
-            #[cfg(feature = "jit")]
-            code_dirty: false,
         }
     }
 
@@ -240,18 +236,13 @@ impl Bus for FlatBus {
     #[cfg(feature = "jit")]
     #[inline(always)]
     fn code_dirty(&self) -> bool {
-        self.code_dirty
+        self.watch.is_dirty()
     }
 
     #[cfg(feature = "jit")]
     #[inline(always)]
     fn take_code_dirty(&mut self) -> bool {
-        if self.code_dirty {
-            self.code_dirty = false;
-            self.watch.clear();
-            return true;
-        }
-        false
+        self.watch.take_dirty()
     }
 }
 
@@ -260,8 +251,6 @@ impl FlatBus {
     /// A write to `addr` is about to be made: compiled code of a watched word is stale.
     #[inline(always)]
     fn code_write(&mut self, addr: u16) {
-        if self.watch.hit(addr) {
-            self.code_dirty = true;
-        }
+        self.watch.note_write(addr);
     }
 }

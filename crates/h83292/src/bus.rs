@@ -105,14 +105,11 @@ pub struct McuBus<E: External> {
     /// Words the CPU's compiled blocks depend on (feature `jit`;
     /// docs/cpu.md, "Issue 9, JIT prototype"): not state (a loaded or
     /// cloned machine compiles again).
+    /// Dirty when a watched word was written or fetch costs changed (WSCR,
+    /// SYSCR, reset): the CPU's blocks are dropped before the next one runs.
     #[cfg(feature = "jit")]
-    #[serde(skip)]
+    #[serde(skip, default = "h8300::jit::CodeWatch::dirty_from_start")]
     watch: h8300::jit::CodeWatch,
-    /// A watched word was written, or fetch costs changed (WSCR, SYSCR,
-    /// reset): the CPU's blocks are dropped before the next one runs.
-    #[cfg(feature = "jit")]
-    #[serde(skip)]
-    code_dirty: bool,
 }
 
 impl<E: External> McuBus<E> {
@@ -140,9 +137,7 @@ impl<E: External> McuBus<E> {
             sleep_events: true,
             dropped_events: 0,
             #[cfg(feature = "jit")]
-            watch: h8300::jit::CodeWatch::default(),
-            #[cfg(feature = "jit")]
-            code_dirty: true,
+            watch: h8300::jit::CodeWatch::dirty_from_start(),
         };
         b.dev.tmr0.set_report(b.ext.wants_timer_output(0));
         b.dev.tmr1.set_report(b.ext.wants_timer_output(1));
@@ -219,9 +214,7 @@ impl<E: External> McuBus<E> {
         };
         self.map_ram();
         #[cfg(feature = "jit")]
-        {
-            self.code_dirty = true;
-        }
+        self.watch.mark_dirty();
         self.intc.reset();
         self.wdt_reset = None;
         self.sample_irqs();
@@ -366,7 +359,7 @@ impl<E: External> McuBus<E> {
         #[cfg(feature = "jit")]
         if len != self.ram_len {
             // Code at 0xFD80–0xFF7F is now other memory.
-            self.code_dirty = true;
+            self.watch.mark_dirty();
         }
         self.ram_len = len;
     }
@@ -494,7 +487,7 @@ impl<E: External> McuBus<E> {
                 #[cfg(feature = "jit")]
                 if self.ext_byte != EXT_BYTE_STATES + wait {
                     // Blocks in external memory were compiled with the old cost.
-                    self.code_dirty = true;
+                    self.watch.mark_dirty();
                 }
                 self.ext_byte = EXT_BYTE_STATES + wait;
                 self.ext_word = 2 * self.ext_byte;
@@ -851,18 +844,13 @@ impl<E: External> Bus for McuBus<E> {
     #[cfg(feature = "jit")]
     #[inline(always)]
     fn code_dirty(&self) -> bool {
-        self.code_dirty
+        self.watch.is_dirty()
     }
 
     #[cfg(feature = "jit")]
     #[inline(always)]
     fn take_code_dirty(&mut self) -> bool {
-        if self.code_dirty {
-            self.code_dirty = false;
-            self.watch.clear();
-            return true;
-        }
-        false
+        self.watch.take_dirty()
     }
 
     #[cfg(feature = "jit")]
@@ -878,9 +866,7 @@ impl<E: External> McuBus<E> {
     /// word is stale (the block in flight leaves after the instruction).
     #[inline(always)]
     fn code_write(&mut self, addr: u16) {
-        if self.watch.hit(addr) {
-            self.code_dirty = true;
-        }
+        self.watch.note_write(addr);
     }
 }
 

@@ -71,6 +71,15 @@ pub(super) extern "C" fn write8<B: Bus>(b: *mut u8, addr: u32, v: u32, pc: u32, 
     after(b, meta)
 }
 
+/// The kind of a word access: a push or pop when `stack` ≠ 0, else word data.
+fn word_kind(stack: u32) -> AccessKind {
+    if stack != 0 {
+        AccessKind::Stack
+    } else {
+        AccessKind::Word
+    }
+}
+
 /// Word data read (`kind` Word) or pop (`kind` Stack), by `stack` ≠ 0.
 pub(super) extern "C" fn read16<B: Bus>(
     b: *mut u8,
@@ -82,11 +91,7 @@ pub(super) extern "C" fn read16<B: Bus>(
     // SAFETY: as for `read8`.
     let b = unsafe { bus::<B>(b) };
     before(b, pc, meta);
-    let kind = if stack != 0 {
-        AccessKind::Stack
-    } else {
-        AccessKind::Word
-    };
+    let kind = word_kind(stack);
     let a = even(b, addr, kind);
     let v = b.read16(a, kind);
     u32::from(v) | after(b, meta)
@@ -104,11 +109,7 @@ pub(super) extern "C" fn write16<B: Bus>(
     // SAFETY: as for `read8`.
     let b = unsafe { bus::<B>(b) };
     before(b, pc, meta);
-    let kind = if stack != 0 {
-        AccessKind::Stack
-    } else {
-        AccessKind::Word
-    };
+    let kind = word_kind(stack);
     let a = even(b, addr, kind);
     b.write16(a, v as u16, kind);
     after(b, meta)
