@@ -251,6 +251,15 @@ impl<E: External> McuBus<E> {
         }
     }
 
+    /// The CPU's `cont` in the MCU's run loop: note the PC of the
+    /// instruction about to run (for fault reports) and go on while `now`
+    /// is before the run's `stop`.
+    #[inline(always)]
+    pub(crate) fn before_instruction(&mut self, pc: u16) -> bool {
+        self.pc = pc;
+        self.now < self.stop
+    }
+
     /// Bring peripherals that are due up to `now`, recompute the deadline and the pending request.
     pub(crate) fn service(&mut self) {
         let mut io = Io::new(self.now, &mut self.ext);

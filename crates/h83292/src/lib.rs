@@ -365,23 +365,17 @@ impl<E: External> Mcu<E> {
         } else {
             #[cfg(feature = "jit")]
             let out = if self.jit_off {
-                self.cpu.run_outcome(&mut self.bus, |b, pc| {
-                    b.pc = pc;
-                    b.now < b.stop
-                })
+                self.cpu
+                    .run_outcome(&mut self.bus, McuBus::before_instruction)
             } else {
                 self.cpu
-                    .run_jit(&mut self.bus, &mut self.jit, |b, pc| {
-                        b.pc = pc;
-                        b.now < b.stop
-                    })
+                    .run_jit(&mut self.bus, &mut self.jit, McuBus::before_instruction)
                     .1
             };
             #[cfg(not(feature = "jit"))]
-            let out = self.cpu.run_outcome(&mut self.bus, |b, pc| {
-                b.pc = pc;
-                b.now < b.stop
-            });
+            let out = self
+                .cpu
+                .run_outcome(&mut self.bus, McuBus::before_instruction);
             out
         };
         match out {
