@@ -82,12 +82,30 @@ const NO_PREFETCH: u64 = 1 << 32;
 pub const SP: usize = 7;
 
 /// Index of byte register `n` (0–7 = RnH, 8–F = RnL) in the host bytes of
+/// `Cpu::r` (the rule [`BYTE_INDEX`] tabulates).
+const fn byte_index_rule(n: u16) -> u8 {
+    let low = (n >> 3) & 1;
+    let low_byte_first = cfg!(target_endian = "little") as u16;
+    (((n & 7) << 1) | (low ^ low_byte_first)) as u8
+}
+
+/// [`byte_index_rule`] for every register field: one load instead of five
+/// operations per byte-register access (docs/cpu.md, "sixth pass").
+static BYTE_INDEX: [u8; 16] = {
+    let mut t = [0u8; 16];
+    let mut n = 0;
+    while n < 16 {
+        t[n] = byte_index_rule(n as u16);
+        n += 1;
+    }
+    t
+};
+
+/// Index of byte register `n` (its low four bits) in the host bytes of
 /// `Cpu::r`: one byte load or store instead of a shift and a merge.
 #[inline(always)]
 fn byte_index(n: u16) -> usize {
-    let low = (n >> 3) & 1;
-    let low_byte_first = u16::from(cfg!(target_endian = "little"));
-    usize::from(((n & 7) << 1) | (low ^ low_byte_first))
+    usize::from(BYTE_INDEX[usize::from(n & 0xF)])
 }
 
 /// The CPU: registers, CCR, PC and the prefetched instruction word.

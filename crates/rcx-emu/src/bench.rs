@@ -6,6 +6,9 @@
 //! ([`ROWS`]); profilers use it to time one row. `RCX_EMU_BENCH_EXE=PATH`
 //! runs another build as the child of the `pty` and `talk` rows (before and
 //! after a change, measured by the same bench). `lego` needs `RCX_FIRMWARE`.
+//! With the `jit` feature, `RCX_EMU_JIT_STATS=1` prints each row's JIT
+//! counts and `RCX_EMU_JIT_HOT=N` compiles a block on its Nth visit instead
+//! of the default (for measuring the threshold).
 
 use std::io::{Read, Write};
 use std::os::fd::AsRawFd;
@@ -115,6 +118,10 @@ impl Timer {
 /// does), draining events and IR frames; returns the timing and the number
 /// of events.
 fn time_run(brick: &mut Rcx, states: u64) -> (BenchResult, usize) {
+    #[cfg(feature = "jit")]
+    if let Some(n) = std::env::var("RCX_EMU_JIT_HOT").ok().and_then(|s| s.parse().ok()) {
+        brick.mcu_mut().jit_mut().set_threshold(n);
+    }
     let t0 = brick.now();
     let end = t0 + states;
     let slice = 10 * crate::cli::STATES_PER_MS;
