@@ -110,15 +110,46 @@ fn instance(f: &Form, r: u64) -> Vec<u16> {
     }
 }
 
+/// Shapes of [`closing`]: the first eight close the loop with each form
+/// that ends a block; the next four call a subroutine after the body (which
+/// compiled blocks go into and return from) and then branch back; the last
+/// branches forward on a random condition (BRA: blocks go on at its target).
+const KINDS: u8 = 13;
+
 /// How the loop closes, so the block runs again and gets compiled: each
-/// form that ends a block, aimed back at `CODE`.
-fn closing(kind: u8, r: u64) -> Vec<u16> {
+/// form that ends a block, aimed back at `CODE`, or a call after `at` words
+/// of body: a subroutine that returns (BSR, JSR @aa:16, nested calls) or
+/// one that rewrites its return address to `CODE` first (the RTS then
+/// pops another address than the call pushed), or a forward branch.
+fn closing(kind: u8, r: u64, at: usize) -> Vec<u16> {
     let rn = (r & 7) as u16;
     let bra_back = |at_words: usize| {
         // bra from CODE + 2 * at_words back to CODE.
         let disp = -(2 * at_words as i32 + 2);
         0x4000 | (disp as u16 & 0xFF)
     };
+    let code = |words: usize| CODE + 2 * words as u16;
+    match kind % KINDS {
+        // bsr sub; bra CODE; sub: add.b r0l,r3l; rts
+        8 => vec![0x5502, bra_back(at + 1), 0x088B, 0x5470],
+        // jsr @sub; bra CODE; sub: add.b r0l,r3l; rts
+        9 => vec![0x5E00, code(at + 3), bra_back(at + 2), 0x088B, 0x5470],
+        // bsr sub; bra CODE; sub: bsr sub2; rts; sub2: rts
+        10 => vec![0x5502, bra_back(at + 1), 0x5502, 0x5470, 0x5470],
+        // bsr sub; bra CODE; sub: mov.w #CODE,r0; mov.w r0,@r7; rts
+        11 => vec![0x5502, bra_back(at + 1), 0x7900, CODE, 0x69F0, 0x5470],
+        // bcc (random condition) over the next one; inc r4l; bra CODE
+        12 => vec![
+            0x4002 | (((r >> 8) as u16 & 0xF) << 8),
+            0x0A0C,
+            bra_back(at + 2),
+        ],
+        _ => closing_jump(kind, r, rn, bra_back),
+    }
+}
+
+/// The first eight shapes of [`closing`].
+fn closing_jump(kind: u8, r: u64, rn: u16, bra_back: impl Fn(usize) -> u16) -> Vec<u16> {
     match kind % 8 {
         // bcc (random condition) back, then bra back when not taken.
         0 => vec![0x4000 | (((r >> 8) as u16 & 0xF) << 8)],
@@ -136,8 +167,12 @@ fn closing(kind: u8, r: u64) -> Vec<u16> {
 /// final `bra CODE` after a conditional branch.
 fn program(body: &[Vec<u16>], kind: u8, r: u64) -> Vec<u16> {
     let mut words: Vec<u16> = body.iter().flatten().copied().collect();
-    let mut close = closing(kind, r);
     let at = words.len();
+    let mut close = closing(kind, r, at);
+    if kind % KINDS >= 8 {
+        words.extend(close);
+        return words;
+    }
     if kind % 8 <= 1 {
         // Bcc / BSR at `at`: displacement back to CODE.
         let disp = -(2 * at as i32 + 2);
@@ -176,7 +211,8 @@ fn state(cpu: &Cpu) -> ([u16; 8], u16, u8, u64, RunState, bool) {
     )
 }
 
-/// Run both to the same deadlines; the JIT's stats at the end.
+/// Run both to the same deadlines (slices of 1–60 states); the JIT's
+/// stats at the end and the length of the block at `CODE`.
 fn differential(
     words: &[u16],
     regs: [u16; 8],
@@ -185,6 +221,21 @@ fn differential(
     external: bool,
     fast: bool,
     steps: &[u8],
+) -> Result<(h8300::jit::JitStats, Option<u32>), TestCaseError> {
+    differential_sliced(words, regs, ccr, seed, external, fast, steps, 60)
+}
+
+/// [`differential`] with slices of 1 to `slice` states.
+#[allow(clippy::too_many_arguments)]
+fn differential_sliced(
+    words: &[u16],
+    regs: [u16; 8],
+    ccr: u8,
+    seed: u64,
+    external: bool,
+    fast: bool,
+    steps: &[u8],
+    slice: u64,
 ) -> Result<(h8300::jit::JitStats, Option<u32>), TestCaseError> {
     let mut flat = if external {
         FlatBus::external()
@@ -210,7 +261,7 @@ fn differential(
     jit.set_threshold(2);
     let mut deadline = abus.inner.states;
     for (i, &s) in steps.iter().enumerate() {
-        deadline += 1 + u64::from(s % 60);
+        deadline += 1 + (u64::from(s) * 0x9E37 + i as u64) % slice;
         // Both sleeping: wake both at the program (a slice of nothing otherwise).
         if a.run_state() == RunState::Sleeping {
             a.jump(&mut abus, CODE);
@@ -349,4 +400,70 @@ fn the_random_programs_run_compiled() {
     );
     assert!(forms.len() > 80, "{} forms", forms.len());
     assert!(total.insns_run > 10_000, "{total:?}");
+}
+
+/// Blocks go into calls and return from them: a loop whose body calls a
+/// subroutine (BSR) and one called with JSR @aa:16 is one compiled block
+/// from the loop's start through both returns to its branch back, and runs
+/// as the interpreter does, on a flat bus and with fast memory.
+#[test]
+fn blocks_follow_calls_and_returns() {
+    // CODE:   mov.b @r1+,r0l; add.b r0l,r3l; bsr s1; jsr @s2; dec r2l; bne CODE
+    //         bra CODE
+    // s1:     add.w r0,r5; rts
+    // s2:     inc r4l; bsr s1; rts          (a call inside a call)
+    let s1 = CODE + 20;
+    let s2 = CODE + 24;
+    let words = [
+        0x6C18,
+        0x088B,
+        0x5500 | ((s1 - (CODE + 6)) & 0xFF),
+        0x5E00,
+        s2,
+        0x1A0A,
+        0x4600 | ((CODE.wrapping_sub(CODE + 14)) & 0xFF),
+        0x4000 | ((CODE.wrapping_sub(CODE + 16)) & 0xFF),
+        0x0000,
+        0x0000,
+        0x0905,
+        0x5470,
+        0x0A0C,
+        0x5500 | ((s1.wrapping_sub(s2 + 4)) & 0xFF),
+        0x5470,
+    ];
+    let mut regs = [0u16; 8];
+    regs[1] = 0x8000;
+    regs[2] = 0x0010;
+    regs[SP] = 0xFE00;
+    for (external, fast) in [(false, false), (true, true), (false, true)] {
+        let steps: Vec<u8> = (0..240).map(|i| (i * 37 % 251) as u8).collect();
+        let (stats, len) = differential_sliced(&words, regs, 0, 7, external, fast, &steps, 1000)
+            .unwrap_or_else(|e| panic!("external {external}, fast {fast}: {e}"));
+        // mov.b, add.b, bsr, add.w, rts, jsr, inc, bsr, add.w, rts, rts, dec, bne.
+        assert_eq!(len, Some(13), "external {external}, fast {fast}: {stats:?}");
+        assert!(stats.insns_run > 1000, "{stats:?}");
+    }
+}
+
+/// A subroutine that rewrites its return address: the compiled block went
+/// into the call, so its RTS checks what it popped and leaves to that
+/// address (here the loop's start) with the interpreter's fetch and states.
+#[test]
+fn a_return_to_another_address_leaves_the_block() {
+    // CODE: add.b r0l,r3l; bsr s; inc r4l; bra CODE
+    // s:    mov.w #CODE,r0; mov.w r0,@r7; rts
+    let words = [0x088B, 0x5504, 0x0A0C, 0x40F8, 0x7900, CODE, 0x69F0, 0x5470];
+    let mut regs = [0u16; 8];
+    regs[SP] = 0xFE00;
+    for (external, fast) in [(false, false), (true, true), (false, true)] {
+        let steps: Vec<u8> = (0..240).map(|i| (i * 53 % 241) as u8).collect();
+        let (stats, len) = differential_sliced(&words, regs, 0, 3, external, fast, &steps, 1000)
+            .unwrap_or_else(|e| panic!("external {external}, fast {fast}: {e}"));
+        // Compiled through the return (add.b, bsr, mov.w, mov.w, rts, inc,
+        // bra), but every pass leaves at the RTS: at most five instructions
+        // per block run, never the INC.
+        assert_eq!(len, Some(7), "external {external}, fast {fast}: {stats:?}");
+        assert!(stats.insns_run > 1000, "{stats:?}");
+        assert!(stats.insns_run <= 5 * stats.blocks_run, "{stats:?}");
+    }
 }

@@ -119,7 +119,10 @@ impl Timer {
 /// of events.
 fn time_run(brick: &mut Rcx, states: u64) -> (BenchResult, usize) {
     #[cfg(feature = "jit")]
-    if let Some(n) = std::env::var("RCX_EMU_JIT_HOT").ok().and_then(|s| s.parse().ok()) {
+    if let Some(n) = std::env::var("RCX_EMU_JIT_HOT")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
         brick.mcu_mut().jit_mut().set_threshold(n);
     }
     let t0 = brick.now();

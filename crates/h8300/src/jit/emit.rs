@@ -164,6 +164,8 @@ struct Em<'a, 'b> {
     fast_regions: [(u32, u32, u32); 2],
     /// The address of the next access, when known now (`@aa:8`, `@aa:16`).
     known: Option<u16>,
+    /// Instructions of this pass up to and including the current one.
+    count: usize,
 }
 
 impl<'a, 'b> Em<'a, 'b> {
@@ -228,6 +230,7 @@ impl<'a, 'b> Em<'a, 'b> {
             head,
             fast_regions: [(0, 0, 0); 2],
             known: None,
+            count: 0,
         }
     }
 
@@ -719,6 +722,30 @@ impl<'a, 'b> Em<'a, 'b> {
         self.b.ins().jump(self.head, &[]);
     }
 
+    /// An RTS that returns from a call the block went into: when it popped
+    /// that call's return address (`i.target`), the block goes on there
+    /// (the fetch there costs `i.ct`, known now); else it leaves after the
+    /// RTS with the fetch at the popped address, as the interpreter's RTS.
+    fn return_guard(&mut self, t: Value, i: &Insn) {
+        let n = self.count;
+        let same = self
+            .b
+            .ins()
+            .icmp_imm_u(IntCC::Equal, t, i64::from(i.target));
+        let on = self.b.create_block();
+        let out = self.b.create_block();
+        self.b.ins().brif(same, on, &[], out, &[]);
+        self.b.switch_to_block(out);
+        // The side path's accesses must not change what the main path
+        // charges: it gets the same pending states and carry.
+        let (acc, carry_pending, stop) = (self.acc, self.carry_pending, self.stop);
+        let pf = self.fetch(t);
+        self.leave(pf, n);
+        (self.acc, self.carry_pending, self.stop) = (acc, carry_pending, stop);
+        self.b.switch_to_block(on);
+        self.acc += i.ct;
+    }
+
     /// After instruction `n − 1` (not the last): leave when an access asked to.
     fn check_stop(&mut self, n: usize, next: &Insn) {
         let Some(s) = self.stop.take() else { return };
@@ -739,6 +766,7 @@ impl<'a, 'b> Em<'a, 'b> {
         self.carry_pending = true;
         for (k, i) in blk.insns.iter().enumerate() {
             self.pc = i.pc;
+            self.count = k + 1;
             self.rest = rest;
             rest -= i.worst;
             self.stop = None;
@@ -747,7 +775,7 @@ impl<'a, 'b> Em<'a, 'b> {
                 ended = true;
                 break;
             }
-            if i.op == Op::Bcc {
+            if i.op == Op::Bcc && !i.follow {
                 // A loop back to the start: `insn` closed every path.
                 ended = true;
                 break;
@@ -979,6 +1007,10 @@ impl<'a, 'b> Em<'a, 'b> {
             }
             Op::Bcc => {
                 self.acc += i.ct;
+                if i.follow {
+                    // BRA: the block goes on at the target.
+                    return None;
+                }
                 let taken = self.k((i64::from(i.target) << 16) | i64::from(i.tw));
                 let seq = self.k((i64::from(next) << 16) | i64::from(blk.end_w1));
                 let cc = rop;
@@ -1014,6 +1046,9 @@ impl<'a, 'b> Em<'a, 'b> {
                 self.acc += i.ct;
                 let r = self.k(i64::from(next));
                 self.push(r);
+                if i.follow {
+                    return None;
+                }
                 return Some(self.k((i64::from(i.target) << 16) | i64::from(i.tw)));
             }
             Op::JmpAbs | Op::JsrAbs => {
@@ -1021,6 +1056,9 @@ impl<'a, 'b> Em<'a, 'b> {
                 if i.op == Op::JsrAbs {
                     let r = self.k(i64::from(i.pc.wrapping_add(4)));
                     self.push(r);
+                }
+                if i.follow {
+                    return None;
                 }
                 return Some(self.k((i64::from(i.target) << 16) | i64::from(i.tw)));
             }
@@ -1036,6 +1074,10 @@ impl<'a, 'b> Em<'a, 'b> {
             Op::Rts => {
                 let t = self.pop();
                 self.acc += N_BRANCH;
+                if i.follow {
+                    self.return_guard(t, i);
+                    return None;
+                }
                 return Some(self.fetch(t));
             }
             Op::BsetImm

@@ -5,7 +5,11 @@
 //!
 //! A block (`scan.rs`) is a run of up to 32 common instructions
 //! from memory whose fetches are plain ([`Bus::fetch_cost`]), ending before
-//! anything else or after one branch, call or return. `emit.rs` turns it into
+//! anything else or after a conditional branch, an indirect jump or call,
+//! or a return. It goes on into calls and jumps whose target is known
+//! (BSR, JSR/JMP @aa:16, BRA), and at the return of a call it went into an
+//! RTS checks the address it popped: the call's return address goes on
+//! there, any other leaves the block with the interpreter's fetch at it. `emit.rs` turns it into
 //! one Cranelift function that keeps R0–R7 and the five flags in host
 //! registers, adds up fetch and internal states at compile time and charges
 //! them right before each data access (inline for plain memory the bus

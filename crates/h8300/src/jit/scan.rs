@@ -39,6 +39,10 @@ pub(super) struct Insn {
     pub tw: u16,
     /// Worst-case states.
     pub worst: u32,
+    /// A jump, call or BRA whose target the block goes on at (`target`),
+    /// or an RTS that goes on at `target` when it pops that address (the
+    /// return of a call the block went into), else leaves.
+    pub follow: bool,
 }
 
 /// A block found by [`scan`].
@@ -150,6 +154,8 @@ pub(super) fn scan<B: Bus>(bus: &mut B, tables: &Tables, pc: u16) -> Option<Bloc
     let cost = |bus: &mut B, x: u16| bus.fetch_cost(x).map(u32::from);
     cost(bus, a)?;
     let mut last = false;
+    // Return addresses of the calls followed into, innermost last.
+    let mut calls: Vec<u16> = Vec::new();
     while insns.len() < MAX_INSNS && !last {
         let w1 = bus.code_peek(a);
         let op = tables.l1[usize::from(w1)];
@@ -170,6 +176,7 @@ pub(super) fn scan<B: Bus>(bus: &mut B, tables: &Tables, pc: u16) -> Option<Bloc
             ct: 0,
             tw: 0,
             worst: 0,
+            follow: false,
         };
         if len == 4 {
             let Some(c4) = cost(bus, a.wrapping_add(4)) else {
@@ -213,13 +220,46 @@ pub(super) fn scan<B: Bus>(bus: &mut B, tables: &Tables, pc: u16) -> Option<Bloc
             watched.push(t);
         }
         i.worst = i.c2 + i.c4 + i.ct + worst_rest(op, i.bit);
+        // Where the block goes on: a call, jump or BRA to a target known
+        // now is followed (a BRA to the block's start is its loop, left to
+        // the emitter); an RTS returns to the innermost call followed, if any.
+        let fall = a.wrapping_add(len);
+        let mut next = fall;
+        match op {
+            Op::Bsr | Op::JsrAbs | Op::JmpAbs if insns.len() + 1 < MAX_INSNS => {
+                i.follow = true;
+                if op != Op::JmpAbs {
+                    calls.push(fall);
+                }
+                next = i.target;
+            }
+            // BRA goes on at its target. (Going on past a conditional
+            // branch, leaving when taken, made blocks longer and slower to
+            // compile than they saved on the firmware rows: docs/cpu.md.)
+            Op::Bcc if w1 >> 8 == 0x40 && i.target != pc && insns.len() + 1 < MAX_INSNS => {
+                i.follow = true;
+                next = i.target;
+            }
+            Op::Rts => {
+                if let Some(ret) = calls.pop() {
+                    let Some(ct) = cost(bus, ret) else { break };
+                    i.follow = true;
+                    i.target = ret;
+                    i.ct = ct;
+                    i.tw = bus.code_peek(ret);
+                    watched.push(ret);
+                    next = ret;
+                }
+            }
+            _ => {}
+        }
         watched.push(a);
         if len == 4 {
             watched.push(a.wrapping_add(2));
         }
         insns.push(i);
-        a = a.wrapping_add(len);
-        last = r == Role::Last;
+        a = next;
+        last = r == Role::Last && !i.follow;
     }
     if insns.is_empty() {
         return None;
@@ -229,7 +269,7 @@ pub(super) fn scan<B: Bus>(bus: &mut B, tables: &Tables, pc: u16) -> Option<Bloc
     // elsewhere (a Bcc's fall-through is that word too).
     let jumps = insns
         .last()
-        .is_some_and(|i| ends_block(i.op) && i.op != Op::Bcc);
+        .is_some_and(|i| ends_block(i.op) && i.op != Op::Bcc && !i.follow);
     if !jumps {
         watched.push(a);
     }
