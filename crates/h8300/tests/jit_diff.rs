@@ -211,23 +211,10 @@ fn state(cpu: &Cpu) -> ([u16; 8], u16, u8, u64, RunState, bool) {
     )
 }
 
-/// Run both to the same deadlines (slices of 1–60 states); the JIT's
-/// stats at the end and the length of the block at `CODE`.
-fn differential(
-    words: &[u16],
-    regs: [u16; 8],
-    ccr: u8,
-    seed: u64,
-    external: bool,
-    fast: bool,
-    steps: &[u8],
-) -> Result<(h8300::jit::JitStats, Option<u32>), TestCaseError> {
-    differential_sliced(words, regs, ccr, seed, external, fast, steps, 60)
-}
-
-/// [`differential`] with slices of 1 to `slice` states.
+/// Run both to the same deadlines, slices of 1 to `slice` states apart; the
+/// JIT's stats at the end and the length of the block at `CODE`.
 #[allow(clippy::too_many_arguments)]
-fn differential_sliced(
+fn differential(
     words: &[u16],
     regs: [u16; 8],
     ccr: u8,
@@ -341,7 +328,7 @@ proptest! {
             }
             _ => {}
         }
-        differential(&words, regs, ccr, seed, external, fast, &steps)?;
+        differential(&words, regs, ccr, seed, external, fast, &steps, 60)?;
     }
 }
 
@@ -379,6 +366,7 @@ fn the_random_programs_run_compiled() {
                 case % 2 == 1,
                 case % 4 >= 2,
                 &steps,
+                60,
             )
             .unwrap_or_else(|e| panic!("form {} ({:?}) in {words:04x?}: {e}", f.mnemonic, f.op));
             total.compiled += s.compiled;
@@ -435,14 +423,33 @@ fn blocks_follow_calls_and_returns() {
     regs[1] = 0x8000;
     regs[2] = 0x0010;
     regs[SP] = 0xFE00;
-    for (external, fast) in [(false, false), (true, true), (false, true)] {
-        let steps: Vec<u8> = (0..240).map(|i| (i * 37 % 251) as u8).collect();
-        let (stats, len) = differential_sliced(&words, regs, 0, 7, external, fast, &steps, 1000)
-            .unwrap_or_else(|e| panic!("external {external}, fast {fast}: {e}"));
+    for (what, stats, len) in on_three_buses(&words, regs, 37) {
         // mov.b, add.b, bsr, add.w, rts, jsr, inc, bsr, add.w, rts, rts, dec, bne.
-        assert_eq!(len, Some(13), "external {external}, fast {fast}: {stats:?}");
-        assert!(stats.insns_run > 1000, "{stats:?}");
+        assert_eq!(len, Some(13), "{what}: {stats:?}");
+        assert!(stats.insns_run > 1000, "{what}: {stats:?}");
     }
+}
+
+/// [`differential`] of `words` on-chip, external with fast memory
+/// and on-chip with fast memory, in slices of up to 1000 states (so long
+/// blocks fit): each run's name, the JIT's stats and the length of the
+/// block at `CODE`.
+fn on_three_buses(
+    words: &[u16],
+    regs: [u16; 8],
+    mix: usize,
+) -> Vec<(String, h8300::jit::JitStats, Option<u32>)> {
+    [(false, false), (true, true), (false, true)]
+        .into_iter()
+        .map(|(external, fast)| {
+            let what = format!("external {external}, fast {fast}");
+            let steps: Vec<u8> = (0..240).map(|i| (i * mix % 251) as u8).collect();
+            let (stats, len) =
+                differential(words, regs, 0, mix as u64, external, fast, &steps, 1000)
+                    .unwrap_or_else(|e| panic!("{what}: {e}"));
+            (what, stats, len)
+        })
+        .collect()
 }
 
 /// A subroutine that rewrites its return address: the compiled block went
@@ -455,15 +462,12 @@ fn a_return_to_another_address_leaves_the_block() {
     let words = [0x088B, 0x5504, 0x0A0C, 0x40F8, 0x7900, CODE, 0x69F0, 0x5470];
     let mut regs = [0u16; 8];
     regs[SP] = 0xFE00;
-    for (external, fast) in [(false, false), (true, true), (false, true)] {
-        let steps: Vec<u8> = (0..240).map(|i| (i * 53 % 241) as u8).collect();
-        let (stats, len) = differential_sliced(&words, regs, 0, 3, external, fast, &steps, 1000)
-            .unwrap_or_else(|e| panic!("external {external}, fast {fast}: {e}"));
+    for (what, stats, len) in on_three_buses(&words, regs, 53) {
         // Compiled through the return (add.b, bsr, mov.w, mov.w, rts, inc,
         // bra), but every pass leaves at the RTS: at most five instructions
         // per block run, never the INC.
-        assert_eq!(len, Some(7), "external {external}, fast {fast}: {stats:?}");
-        assert!(stats.insns_run > 1000, "{stats:?}");
-        assert!(stats.insns_run <= 5 * stats.blocks_run, "{stats:?}");
+        assert_eq!(len, Some(7), "{what}: {stats:?}");
+        assert!(stats.insns_run > 1000, "{what}: {stats:?}");
+        assert!(stats.insns_run <= 5 * stats.blocks_run, "{what}: {stats:?}");
     }
 }
