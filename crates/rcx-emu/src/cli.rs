@@ -191,6 +191,12 @@ pub struct RunArgs {
     /// What a guest fault does: `event` (default) or `exit`.
     #[arg(long, value_name = "POLICY", value_enum, default_value_t = FaultPolicy::Event)]
     pub fault: FaultPolicy,
+    /// Interpret every instruction (a build with the `jit` feature compiles
+    /// hot code; this runs the reference interpreter instead: the same
+    /// states, bytes and events, slower). A build without the JIT always
+    /// interprets.
+    #[arg(long)]
+    pub no_jit: bool,
     // The web face and the LCD picture (docs/web.md).
     /// Serve the brick's face as a web page while it runs (the URL is printed).
     #[arg(long)]

@@ -58,6 +58,27 @@ pub fn firmware_tag(args: &RunArgs) -> Result<Option<(String, u64)>, Failure> {
 
 /// [`build`], and with `--load-state` what the state brings besides the machine.
 pub fn build_full(args: &RunArgs) -> Result<(Rcx, Option<Loaded>), Failure> {
+    let (mut brick, loaded) = build_machine(args)?;
+    #[cfg(feature = "jit")]
+    brick.mcu_mut().set_jit(!args.no_jit);
+    #[cfg(not(feature = "jit"))]
+    let _ = &mut brick;
+    Ok((brick, loaded))
+}
+
+/// How this build runs the CPU, for the log: with the JIT or interpreted.
+pub fn cpu_engine(args: &RunArgs) -> &'static str {
+    if !cfg!(feature = "jit") {
+        "interpreter (built without the jit feature)"
+    } else if args.no_jit {
+        "interpreter only (--no-jit)"
+    } else {
+        "interpreter and JIT for hot code (--no-jit: interpreter only)"
+    }
+}
+
+/// The machine of [`build_full`], before the CPU engine is chosen.
+fn build_machine(args: &RunArgs) -> Result<(Rcx, Option<Loaded>), Failure> {
     if let Some(path) = &args.load_state {
         return load_state(args, path);
     }
@@ -134,6 +155,7 @@ fn load_state(args: &RunArgs, path: &std::path::Path) -> Result<(Rcx, Option<Loa
 
 /// Say which ROM and firmware run.
 fn log_images(args: &RunArgs) {
+    log::info!("CPU: {}", cpu_engine(args));
     if args.load_state.is_some() {
         return;
     }

@@ -715,6 +715,50 @@ fn output_into_a_closed_pipe_ends_quietly() {
     }
 }
 
+/// The log names the CPU engine; `--no-jit` is accepted by every build
+/// (a build without the JIT interprets anyway) and changes nothing the run
+/// writes: the same events, byte for byte.
+#[test]
+fn the_log_says_which_cpu_engine_runs_and_no_jit_changes_no_output() {
+    let fw = "/usr/lib/brickos/brickOS.srec";
+    let args: Vec<&str> = if std::path::Path::new(fw).exists() {
+        vec!["--firmware", fw, "--for", "1500ms", "--events", "-"]
+    } else {
+        vec!["--for", "1500ms", "--events", "-"]
+    };
+    let plain = run(&args);
+    assert!(plain.status.success(), "{}", stderr(&plain));
+    let mut no_jit_args = args.clone();
+    no_jit_args.push("--no-jit");
+    let no_jit = run(&no_jit_args);
+    assert!(no_jit.status.success(), "{}", stderr(&no_jit));
+    assert!(!plain.stdout.is_empty());
+    assert_eq!(plain.stdout, no_jit.stdout, "--no-jit changed the events");
+    let engine = |out: &std::process::Output| {
+        stderr(out)
+            .lines()
+            .find(|l| l.contains("CPU: "))
+            .map(str::to_owned)
+            .unwrap_or_default()
+    };
+    assert!(engine(&plain).contains("interpreter"), "{}", stderr(&plain));
+    assert!(
+        engine(&no_jit).contains("interpreter"),
+        "{}",
+        stderr(&no_jit)
+    );
+    if cfg!(feature = "jit") {
+        assert!(engine(&plain).contains("JIT"), "{}", stderr(&plain));
+        assert!(engine(&no_jit).contains("--no-jit"), "{}", stderr(&no_jit));
+    } else {
+        assert!(
+            engine(&plain).contains("without the jit feature"),
+            "{}",
+            stderr(&plain)
+        );
+    }
+}
+
 #[test]
 fn the_log_says_which_rom_runs() {
     let out = run(&["--for", "10ms"]);
