@@ -4,7 +4,8 @@
 //! every millisecond registers, CCR, PC, prefetch register, state count and
 //! the events so far must be equal, and every 50 ms all of RAM (on-chip and
 //! the board's 32 KiB). brickOS is skipped visibly when it is not
-//! installed (a failure under CI=true).
+//! installed (a failure under CI=true); LEGO firmware runs with `--ignored`
+//! and `RCX_FIRMWARE`.
 
 #![cfg(feature = "jit")]
 
@@ -104,4 +105,29 @@ fn brickos_runs_the_same_with_the_jit() {
         b
     };
     side_by_side(boot(), boot(), 3000, "brickOS");
+}
+
+/// LEGO firmware (`RCX_FIRMWARE`, a user's .lgo: never in CI) booted on the
+/// open ROM and idle for 3 s: its main loop never sleeps and calls small
+/// helpers everywhere, the code the JIT's blocks follow calls into.
+/// Ignored (so a summary counts it) unless run with `--ignored`; then it
+/// says SKIPPED without the variable.
+#[test]
+#[ignore = "needs RCX_FIRMWARE=a LEGO firmware .lgo: RCX_FIRMWARE=… cargo test --release -p rcx --features jit --test jit_system -- --ignored"]
+fn lego_firmware_runs_the_same_with_the_jit() {
+    let Some(path) =
+        test_support::user_file("RCX_FIRMWARE", "a LEGO firmware .lgo (firm0309.lgo …)")
+    else {
+        return;
+    };
+    let image = rcx::image::load_firmware(&path, None)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let boot = || {
+        let mut b = Rcx::new(None).expect("open ROM");
+        b.run_for(500 * MS);
+        b.drain_events();
+        b.load_firmware(&image).expect("ROM idle");
+        b
+    };
+    side_by_side(boot(), boot(), 3000, "LEGO firmware");
 }
