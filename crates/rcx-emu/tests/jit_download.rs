@@ -14,7 +14,6 @@
 use rcx::{Button, Rcx};
 
 const MS: u64 = 16_000;
-const BRICKOS: &str = "/usr/lib/brickos/brickOS.srec";
 
 /// A recorded `dll` session (tests/data/captures/README.md): `busy.c`.
 const BUSY: &str = concat!(
@@ -72,11 +71,10 @@ fn run(a: &mut Rcx, b: &mut Rcx, ms: u64, what: &str) {
 
 #[test]
 fn a_downloaded_program_runs_the_same_with_the_jit() {
-    if !std::path::Path::new(BRICKOS).exists() {
-        test_support::skip(&format!("{BRICKOS} is not installed (apt install brickos)"));
+    let Some(path) = test_support::brickos_srec() else {
         return;
-    }
-    let image = rcx::image::load_firmware(std::path::Path::new(BRICKOS), None).expect("brickOS");
+    };
+    let image = rcx::image::load_firmware(path, None).expect("brickOS");
     let boot = || {
         let mut b = Rcx::new(None).expect("open ROM");
         b.load_firmware(&image).expect("load brickOS");

@@ -12,7 +12,6 @@
 use rcx::{Config, Rcx};
 
 const MS: u64 = 16_000;
-const BRICKOS: &str = "/usr/lib/brickos/brickOS.srec";
 
 /// The bench's `cpu` row program (crates/rcx-emu/src/bench.rs
 /// `cpu_loop_rom`): a seven-instruction loop from on-chip ROM with its
@@ -94,11 +93,10 @@ fn the_bench_roms_run_the_same_with_the_jit() {
 
 #[test]
 fn brickos_runs_the_same_with_the_jit() {
-    if !std::path::Path::new(BRICKOS).exists() {
-        test_support::skip(&format!("{BRICKOS} is not installed (apt install brickos)"));
+    let Some(path) = test_support::brickos_srec() else {
         return;
-    }
-    let image = rcx::image::load_firmware(std::path::Path::new(BRICKOS), None).expect("brickOS");
+    };
+    let image = rcx::image::load_firmware(path, None).expect("brickOS");
     let boot = || {
         let mut b = Rcx::new(None).expect("open ROM");
         b.load_firmware(&image).expect("load brickOS");

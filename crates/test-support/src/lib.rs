@@ -38,6 +38,23 @@ fn say_skipped(why: &str) {
     let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
 }
 
+/// Where Debian's `brickos` package installs the brickOS kernel image.
+pub const BRICKOS_SREC: &str = "/usr/lib/brickos/brickOS.srec";
+
+/// [`BRICKOS_SREC`] when it is installed; else [`skip`] (a failure under CI)
+/// and `None`.
+pub fn brickos_srec() -> Option<&'static std::path::Path> {
+    let path = std::path::Path::new(BRICKOS_SREC);
+    if path.exists() {
+        Some(path)
+    } else {
+        skip(&format!(
+            "{BRICKOS_SREC} is not installed (apt install brickos)"
+        ));
+        None
+    }
+}
+
 /// The executable `tool` on `PATH`, if any.
 pub fn which(tool: &str) -> Option<PathBuf> {
     let path = std::env::var_os("PATH")?;
