@@ -58,23 +58,11 @@ fn main() {
 /// [`bench_run`] through the JIT: the same slices, the bus told the deadline.
 #[cfg(feature = "jit")]
 fn bench_jit(cpu: &mut Cpu, bus: &mut FlatBus, count: u64) {
-    const SLICE: u64 = 100_000;
     let mut jit = h8300::jit::Jit::new();
-    cpu.jump(bus, ORG);
-    bus.states = 0;
-    let start = Instant::now();
-    let cpu0 = cpu_seconds();
-    let mut done = 0u64;
-    while done < count {
-        let deadline = bus.states + SLICE;
+    sliced(cpu, bus, count, "Cpu::run_jit", |cpu, bus, deadline| {
         bus.deadline = deadline;
-        let (n, out) = cpu.run_jit(bus, &mut jit, |b, _| b.states < deadline);
-        assert_eq!(out, Outcome::Executed);
-        done += n;
-    }
-    let secs = start.elapsed().as_secs_f64();
-    let cpu = cpu_seconds() - cpu0;
-    report("Cpu::run_jit", done, bus.states, secs, cpu);
+        cpu.run_jit(bus, &mut jit, |b, _| b.states < deadline)
+    });
     println!("  {:?}", jit.stats());
 }
 
@@ -99,8 +87,21 @@ fn bench_step(cpu: &mut Cpu, bus: &mut FlatBus, count: u64) {
 }
 
 fn bench_run(cpu: &mut Cpu, bus: &mut FlatBus, count: u64) {
-    // The same through Cpu::run, in slices bounded by a state deadline as an
-    // MCU run loop does (deadline = the next peripheral event).
+    sliced(cpu, bus, count, "Cpu::run", |cpu, bus, deadline| {
+        cpu.run(bus, |b, _| b.states < deadline)
+    });
+}
+
+/// Run `count` instructions from [`ORG`] in slices bounded by a state
+/// deadline, as an MCU run loop does (deadline = the next peripheral
+/// event): `run(cpu, bus, deadline)` runs one slice. Reports as `what`.
+fn sliced(
+    cpu: &mut Cpu,
+    bus: &mut FlatBus,
+    count: u64,
+    what: &str,
+    mut run: impl FnMut(&mut Cpu, &mut FlatBus, u64) -> (u64, Outcome),
+) {
     const SLICE: u64 = 100_000;
     cpu.jump(bus, ORG);
     bus.states = 0;
@@ -109,13 +110,13 @@ fn bench_run(cpu: &mut Cpu, bus: &mut FlatBus, count: u64) {
     let mut done = 0u64;
     while done < count {
         let deadline = bus.states + SLICE;
-        let (n, out) = cpu.run(bus, |b, _| b.states < deadline);
+        let (n, out) = run(cpu, bus, deadline);
         assert_eq!(out, Outcome::Executed);
         done += n;
     }
     let secs = start.elapsed().as_secs_f64();
     let cpu = cpu_seconds() - cpu0;
-    report("Cpu::run", done, bus.states, secs, cpu);
+    report(what, done, bus.states, secs, cpu);
 }
 
 fn report(what: &str, count: u64, states: u64, secs: f64, cpu: f64) {
