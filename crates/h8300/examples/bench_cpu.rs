@@ -34,7 +34,8 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(200_000_000);
-    // Optional second argument: "step" or "run" to time only one loop (for profiling).
+    // Optional second argument: "step", "run" or (feature `jit`) "jit" to
+    // time only that loop (for profiling).
     let only = std::env::args().nth(2).unwrap_or_default();
     let mut bus = FlatBus::new();
     bus.logging = false;
@@ -43,10 +44,10 @@ fn main() {
     }
     let mut cpu = Cpu::new();
     cpu.r[7] = 0xFF00;
-    if only != "run" {
+    if only.is_empty() || only == "step" {
         bench_step(&mut cpu, &mut bus, count);
     }
-    if only != "step" && only != "jit" {
+    if only.is_empty() || only == "run" {
         bench_run(&mut cpu, &mut bus, count);
     }
     #[cfg(feature = "jit")]
