@@ -58,11 +58,10 @@ pub fn firmware_tag(args: &RunArgs) -> Result<Option<(String, u64)>, Failure> {
 
 /// [`build`], and with `--load-state` what the state brings besides the machine.
 pub fn build_full(args: &RunArgs) -> Result<(Rcx, Option<Loaded>), Failure> {
+    #[cfg_attr(not(feature = "jit"), allow(unused_mut))]
     let (mut brick, loaded) = build_machine(args)?;
     #[cfg(feature = "jit")]
     brick.mcu_mut().set_jit(!args.no_jit);
-    #[cfg(not(feature = "jit"))]
-    let _ = &mut brick;
     Ok((brick, loaded))
 }
 
