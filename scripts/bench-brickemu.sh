@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Side-by-side speed of rcx-emu and brickEmu's C core on one CPU-bound ROM
 # (scripts/cpu-loop.s: 2.62e9 states of a seven-instruction loop from
-# on-chip ROM, then a motor write). See docs/cpu.md, "brickEmu side by side".
+# on-chip ROM, then a motor write). See docs/performance.md, "brickEmu side by side".
 #
 #   scripts/bench-brickemu.sh [ROUNDS]
 #

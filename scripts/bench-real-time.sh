@@ -2,7 +2,7 @@
 # The real-time rows of `rcx-emu bench` (pty: brickOS at --speed 1 with no
 # link and with an idle pty; talk: a tool on the pty every 100 ms) for one or
 # two builds, in alternating rounds, with the machine's load before each
-# round. See docs/cpu.md, "Issue 9, fourth pass".
+# round. See docs/performance.md, "Issue 9, fourth pass".
 #
 #   scripts/bench-real-time.sh [ROUNDS] [OTHER_RCX_EMU]
 #

@@ -42,13 +42,13 @@ pub trait Bus {
         let _ = (addr, kind);
     }
 
-    // ---- the JIT's questions (feature `jit`; docs/cpu.md, "Issue 9, JIT
-    // prototype"). A bus that answers `run_budget` with more than 0 lets
-    // `Cpu::run_jit` run compiled blocks, which make no bus call per fetch.
-    // It must then answer `fetch_cost` and `code_peek`, remember the words
-    // `watch_code` names, and report a write to any of them (or a change of
-    // what a fetch costs) through `code_dirty`/`take_code_dirty`. The
-    // defaults compile nothing: every instruction goes through the bus.
+    // ---- the JIT's questions (feature `jit`; docs/jit.md). A bus that
+    // answers `run_budget` with more than 0 lets `Cpu::run_jit` run compiled
+    // blocks, which make no bus call per fetch. It must then answer
+    // `fetch_cost` and `code_peek`, remember the words `watch_code` names,
+    // and report a write to any of them (or a change of what a fetch costs)
+    // through `code_dirty`/`take_code_dirty`. The defaults compile nothing:
+    // every instruction goes through the bus.
 
     /// States the owner lets the run go on for from now (its deadline minus
     /// the current state), 0 when it must stop. A data access may lower it.

@@ -90,7 +90,8 @@ const fn byte_index_rule(n: u16) -> u8 {
 }
 
 /// [`byte_index_rule`] for every register field: one load instead of five
-/// operations per byte-register access (docs/cpu.md, "sixth pass").
+/// operations per byte-register access (docs/performance.md, "Issue 9,
+/// sixth pass").
 static BYTE_INDEX: [u8; 16] = {
     let mut t = [0u8; 16];
     let mut n = 0;
@@ -249,7 +250,7 @@ impl Cpu {
     /// [`Cpu::run`] without counting the instructions, for an owner that
     /// does not need the count (the MCU's run loop): the outcome only.
     /// The same loop; the count costs the MCU's loop about 2 % of its host
-    /// instructions (docs/cpu.md).
+    /// instructions (docs/performance.md).
     pub fn run_outcome<B: Bus>(
         &mut self,
         bus: &mut B,

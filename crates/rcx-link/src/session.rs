@@ -55,7 +55,7 @@ pub const QUIET_SLEEP_WAKING: Duration = Duration::from_millis(50);
 /// only a frame the brick sends on its own after a quiet stretch, and the
 /// `--events` lines. An idle brickOS at `--speed 1` wakes 4 times a second
 /// instead of 20; each wake-up runs the brick at well under its warm speed
-/// (docs/cpu.md, "Issue 9, fifth pass").
+/// (docs/performance.md, "Issue 9, fifth pass").
 pub const QUIET_SLEEP_UNWATCHED: Duration = Duration::from_millis(250);
 /// The link is quiet when no host byte was read and the brick sent no
 /// frame for this many states (250 ms): then waits may be [`QUIET_SLEEP`]

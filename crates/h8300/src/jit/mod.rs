@@ -1,7 +1,7 @@
-//! A JIT for straight-line blocks of H8/300 code (feature `jit`; docs/cpu.md,
-//! "Issue 9, JIT prototype"). The interpreter stays the reference: a block
-//! runs compiled only when it gives the same bus accesses at the same state
-//! counts, else the instruction goes through the interpreter as usual.
+//! A JIT for blocks of H8/300 code (feature `jit`; docs/jit.md). The
+//! interpreter stays the reference: a block runs compiled only when it
+//! gives the same bus accesses at the same state counts, else the
+//! instruction goes through the interpreter as usual.
 //!
 //! A block (`scan.rs`) is a run of up to 32 common instructions
 //! from memory whose fetches are plain ([`Bus::fetch_cost`]), ending before
@@ -48,7 +48,7 @@ const MIN_BUDGET: u64 = 16;
 /// interpreted: compiling one block costs 250–350 microseconds, roughly what
 /// 10,000 runs of a short block save). 32 K was best of 1 K, 8 K and 32 K
 /// for blocks that ended at every call; since blocks go into calls, 8 K is
-/// best of 8 K, 16 K and 32 K on the firmware rows (docs/cpu.md, sixth pass).
+/// best of 8 K, 16 K and 32 K on the firmware rows (docs/performance.md, "Issue 9, sixth pass").
 const HOT: u32 = 8192;
 /// `map` value: no block starts here (first instruction not compiled).
 const NONE: u32 = u32::MAX;

@@ -1,4 +1,4 @@
-//! [`CodeWatch`]: the words a bus must report writes to (docs/cpu.md, "Issue 9, JIT prototype").
+//! [`CodeWatch`]: the words a bus must report writes to (docs/jit.md).
 
 /// One bit per even address: the words the JIT compiled code from
 /// or prefetches, and whether one was written since the JIT last asked
