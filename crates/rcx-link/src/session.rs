@@ -57,6 +57,11 @@ pub const QUIET_SLEEP_WAKING: Duration = Duration::from_millis(50);
 /// instead of 20; each wake-up runs the brick at well under its warm speed
 /// (docs/performance.md, "Issue 9, fifth pass").
 pub const QUIET_SLEEP_UNWATCHED: Duration = Duration::from_millis(250);
+/// The longest quiet wait [`Runner::set_quiet_wait`] takes: half the lag
+/// limit. A longer one left the brick a whole catch-up slice behind wall
+/// time at its end, past the limit, so the pacer gave the time up: at 1 s
+/// the brick ran at half speed, at 2 s one 1 ms slice per wait.
+pub const MAX_QUIET_WAIT: Duration = Duration::from_millis(500);
 /// The link is quiet when no host byte was read and the brick sent no
 /// frame for this many states (250 ms): then waits may be [`QUIET_SLEEP`]
 /// long. The first host byte after a quiet stretch is read at most that late
@@ -336,9 +341,10 @@ impl Runner {
     /// Wait this long while the link is quiet on a transport that wakes on
     /// input ([`QUIET_SLEEP_WAKING`] by default, [`QUIET_SLEEP_UNWATCHED`]
     /// when no front end shows the brick), catching up in slices of up to
-    /// that much emulated time at real time.
+    /// that much emulated time at real time. Taken between 1 ms and
+    /// [`MAX_QUIET_WAIT`].
     pub fn set_quiet_wait(&mut self, wait: Duration) {
-        self.quiet_wait = wait.max(Duration::from_millis(1));
+        self.quiet_wait = wait.clamp(Duration::from_millis(1), MAX_QUIET_WAIT);
         let states = (self.quiet_wait.as_secs_f64() * STATES_PER_SECOND as f64) as u64;
         self.quiet_slice = states.max(QUIET_SLICE_STATES);
     }

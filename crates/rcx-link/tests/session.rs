@@ -128,18 +128,26 @@ fn a_longer_quiet_wait_catches_up_in_longer_slices() {
 /// time comes between when the host lags). (Waiting the
 /// whole quiet wait at ×10 left the brick more than the 1 s lag limit
 /// behind, which rebased the pacing: one 1 ms slice per wait, 4 ms emulated
-/// a second; at ×50 already with the 50 ms wait.)
+/// a second; at ×50 already with the 50 ms wait.) A quiet wait asked longer
+/// than [`rcx_link::session::MAX_QUIET_WAIT`] gets that one.
 #[test]
 fn a_quiet_link_faster_than_real_time_runs_whole_catch_up_slices() {
-    use rcx_link::session::{QUIET_SLEEP_UNWATCHED, QUIET_SLEEP_WAKING, QUIET_STATES};
-    for (speed, wait) in [(10.0, QUIET_SLEEP_UNWATCHED), (50.0, QUIET_SLEEP_WAKING)] {
+    use rcx_link::session::{
+        MAX_QUIET_WAIT, QUIET_SLEEP_UNWATCHED, QUIET_SLEEP_WAKING, QUIET_STATES,
+    };
+    // The third asks for more than the lag limit allows: it gets the longest.
+    for (speed, asked, wait) in [
+        (10.0, QUIET_SLEEP_UNWATCHED, QUIET_SLEEP_UNWATCHED),
+        (50.0, QUIET_SLEEP_WAKING, QUIET_SLEEP_WAKING),
+        (10.0, Duration::from_secs(5), MAX_QUIET_WAIT),
+    ] {
         let mut brick = FakeBrick::new();
         let opts = RunOptions {
             speed: Speed::Times(speed),
             ..RunOptions::default()
         };
         let mut runner = Runner::new(opts, 0, &NoTransport);
-        runner.set_quiet_wait(wait);
+        runner.set_quiet_wait(asked);
         let slice = ((wait.as_secs_f64() * STATES_PER_SECOND as f64) as u64)
             .max(rcx_link::session::QUIET_SLICE_STATES);
         while brick.now() < QUIET_STATES {
