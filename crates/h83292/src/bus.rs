@@ -103,8 +103,7 @@ pub struct McuBus<E: External> {
     pub(crate) sleep_events: bool,
     pub(crate) dropped_events: u64,
     /// Words the CPU's compiled blocks depend on (feature `jit`;
-    /// docs/jit.md): not state (a loaded or
-    /// cloned machine compiles again).
+    /// docs/jit.md): not state (a loaded or cloned machine compiles again).
     /// Dirty when a watched word was written or fetch costs changed (WSCR,
     /// SYSCR, reset): the CPU's blocks are dropped before the next one runs.
     #[cfg(feature = "jit")]

@@ -45,10 +45,11 @@ pub(crate) const MAX_INSNS: usize = 32;
 /// stop anyway.
 const MIN_BUDGET: u64 = 16;
 /// Visits of a start address before its block is compiled (cold code runs
-/// interpreted: compiling one block costs 250–350 microseconds, roughly what
+/// interpreted: compiling one block costs 250–800 microseconds, roughly what
 /// 10,000 runs of a short block save). 32 K was best of 1 K, 8 K and 32 K
 /// for blocks that ended at every call; since blocks go into calls, 8 K is
-/// best of 8 K, 16 K and 32 K on the firmware rows (docs/performance.md, "Issue 9, sixth pass").
+/// best of 8 K, 16 K and 32 K on the firmware rows (docs/performance.md,
+/// "Issue 9, sixth pass").
 const HOT: u32 = 8192;
 /// `map` value: no block starts here (first instruction not compiled).
 const NONE: u32 = u32::MAX;

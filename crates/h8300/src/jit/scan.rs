@@ -235,7 +235,8 @@ pub(super) fn scan<B: Bus>(bus: &mut B, tables: &Tables, pc: u16) -> Option<Bloc
             }
             // BRA goes on at its target. (Going on past a conditional
             // branch, leaving when taken, made blocks longer and slower to
-            // compile than they saved on the firmware rows: docs/performance.md.)
+            // compile than they saved on the firmware rows:
+            // docs/performance.md.)
             Op::Bcc if w1 >> 8 == 0x40 && i.target != pc && insns.len() + 1 < MAX_INSNS => {
                 i.follow = true;
                 next = i.target;
