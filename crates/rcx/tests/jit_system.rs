@@ -91,6 +91,24 @@ fn the_bench_roms_run_the_same_with_the_jit() {
     assert!(n > 1_000_000, "cpu loop: {n} instructions compiled");
 }
 
+/// The feature keeps a brick `Send` and `Sync`, as it is without it
+/// (features are additive: code that shares a brick between threads keeps
+/// compiling when the JIT is turned on).
+#[test]
+fn a_brick_is_still_send_and_sync_with_the_jit() {
+    let brick = std::sync::Arc::new(Rcx::new(None).expect("the open ROM"));
+    let shared = std::sync::Arc::clone(&brick);
+    let now = std::thread::spawn(move || shared.now())
+        .join()
+        .expect("the reading thread");
+    assert_eq!(now, brick.now());
+    let brick = std::sync::Arc::into_inner(brick).expect("the only owner");
+    let moved = std::thread::spawn(move || brick.lcd_text())
+        .join()
+        .expect("the owning thread");
+    assert_eq!(moved, Rcx::new(None).expect("the open ROM").lcd_text());
+}
+
 #[test]
 fn brickos_runs_the_same_with_the_jit() {
     let Some(path) = test_support::brickos_srec() else {

@@ -179,6 +179,12 @@ pub struct Jit {
 // owner of `&mut Jit`. `fast` points into the bus only during `run_jit`,
 // which asks for it again at its start.
 unsafe impl Send for Jit {}
+// SAFETY: through `&Jit` only plain data is read (`stats`, `block_at`, the
+// `Debug` and `Clone` impls: counts, the map and the block table); the
+// module (with its `RefCell`s), the compile contexts, `fast`'s pointers and
+// the code are reached only through `&mut Jit`. So the feature keeps a
+// machine `Sync` as it is without it (features must be additive).
+unsafe impl Sync for Jit {}
 
 impl Default for Jit {
     fn default() -> Self {
