@@ -11,9 +11,7 @@
 mod rom;
 use rcx::event::{Button, Event};
 use rom::*;
-use std::path::Path;
 
-const BRICKOS: &str = "/usr/lib/brickos/brickOS.srec";
 const IDLE: &str = "[     ] [-] man-body man-leg1";
 
 /// Distinct LCD texts seen while running `ms` milliseconds (sampled every 5 ms).
@@ -32,11 +30,8 @@ fn texts(rcx: &mut rcx::Rcx, ms: u64) -> Vec<String> {
 /// Debian's brickOS loaded on the booted open ROM and run for 1.5 s, or
 /// `None` (after a skip message) when the brickos package is missing.
 fn brickos_started() -> Option<rcx::Rcx> {
-    if !Path::new(BRICKOS).exists() {
-        rcx_suite::skip("brickos package (/usr/lib/brickos/brickOS.srec) not installed");
-        return None;
-    }
-    let image = rcx::image::load_firmware(Path::new(BRICKOS), None).expect("brickOS.srec parses");
+    let brickos = rcx_suite::brickos_srec()?;
+    let image = rcx::image::load_firmware(brickos, None).expect("brickOS.srec parses");
     let mut rcx = booted();
     rcx.drain_events();
     rcx.load_firmware(&image).expect("ROM idle, image loads");

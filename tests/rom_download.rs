@@ -6,9 +6,6 @@
 #[allow(dead_code)]
 mod rom;
 use rom::*;
-use std::path::Path;
-
-const BRICKOS: &str = "/usr/lib/brickos/brickOS.srec";
 
 /// Play every host write the brick can hear (same baud), each after the
 /// reply to the previous one; stop right after the final unlock.  Returns
@@ -81,10 +78,9 @@ fn download(capture: &str) {
         );
         return;
     };
-    if !Path::new(BRICKOS).exists() {
-        rcx_suite::skip("brickos package (/usr/lib/brickos/brickOS.srec) not installed");
+    let Some(brickos) = rcx_suite::brickos_srec() else {
         return;
-    }
+    };
     let mut writes = host_writes(&dir.join(capture));
     // up to the last unlock (nqc asks for the versions afterwards)
     let is_unlock = |w: &HostWrite| {
@@ -123,7 +119,7 @@ fn download(capture: &str) {
     assert_eq!(ir_vars[0], 0x13, "state 'run firmware' after unlock");
 
     // the same image through the board's direct loader
-    let image = rcx::image::load_firmware(Path::new(BRICKOS), None).expect("brickOS.srec parses");
+    let image = rcx::image::load_firmware(brickos, None).expect("brickOS.srec parses");
     let mut direct = booted();
     direct.load_firmware(&image).expect("direct load");
     let (d_ram, d_vars, d_entry, d_hold) = snapshot(&direct);

@@ -22,8 +22,6 @@ use rcx::{Config, Rcx};
 use rom::*;
 use std::path::PathBuf;
 
-const BRICKOS: &str = "/usr/lib/brickos/brickOS.srec";
-
 /// The file named by `var`, or `None` after saying why the test is skipped
 /// (never a failure: CI has no LEGO files; see crates/test-support).
 fn user_file(var: &str, what: &str) -> Option<PathBuf> {
@@ -226,12 +224,10 @@ fn user_rom_powers_up_answers_and_runs_brickos() {
         Some(vec![0xEF]),
         "alive: {alive:02x?}"
     );
-    if !std::path::Path::new(BRICKOS).is_file() {
-        rcx_suite::skip(&format!("{BRICKOS} missing (apt-get install brickos)"));
+    let Some(brickos) = rcx_suite::brickos_srec() else {
         return;
-    }
-    let image =
-        rcx::image::load_firmware(std::path::Path::new(BRICKOS), None).expect("brickOS.srec");
+    };
+    let image = rcx::image::load_firmware(brickos, None).expect("brickOS.srec");
     rcx.drain_events();
     rcx.load_firmware(&image).expect("ROM idle");
     rcx.run_for(3_000 * MS);

@@ -24,7 +24,6 @@ use rcx_link::medium::{Delivery, HostChunk};
 use rcx_link::{Brick, Medium, SaveState, StateError};
 
 const MS: u64 = 16_000;
-const BRICKOS_SREC: &str = "/usr/lib/brickos/brickOS.srec";
 
 /// Number of random cut points per property.
 fn cases() -> u32 {
@@ -207,13 +206,8 @@ fn fault_loop_rig() -> &'static Rig {
 }
 
 fn brickos() -> Option<rcx::image::Image> {
-    if !Path::new(BRICKOS_SREC).exists() {
-        rcx_suite::skip(&format!(
-            "{BRICKOS_SREC} is missing (Debian package brickos)"
-        ));
-        return None;
-    }
-    Some(rcx::image::load_firmware(Path::new(BRICKOS_SREC), None).expect("brickOS loads"))
+    let path = rcx_suite::brickos_srec()?;
+    Some(rcx::image::load_firmware(path, None).expect("brickOS loads"))
 }
 
 /// brickOS direct-loaded, with presses of Prgm, Run and View on the way.
