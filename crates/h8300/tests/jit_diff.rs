@@ -20,6 +20,63 @@ use proptest::prelude::*;
 /// Where the program starts.
 const CODE: u16 = 0x1000;
 
+/// What a [`LogBus`] offers compiled code as fast memory ([`Bus::fast_memory`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Fast {
+    /// Nothing: every data access goes through the bus and is logged.
+    No,
+    /// All of memory: inline accesses are not logged, so only states,
+    /// registers and memory are compared.
+    All,
+    /// Two windows ([`WINDOWS`]) whose read and write ends lie just around
+    /// the pointer the program walks from (0x8000): every access outside
+    /// them must go through the bus, at the same state as interpreted;
+    /// inside them only instructions run interpreted do.
+    Windows,
+}
+
+/// `Fast::Windows`: base, length and writable length of the two regions,
+/// placed so that a pointer walking from 0x8000 crosses their edges after
+/// some dozens of passes, when the loop runs compiled: stores with `@-Rn`
+/// walk down into the first, whose writable end is 192 bytes below 0x8000
+/// (its readable end 128); loads with `@Rn+` walk up into the second, 64
+/// bytes above it, and out of it 64 bytes later (its writable length is
+/// odd: a word at its end is not writable inline, the byte before it is).
+const WINDOWS: [(u16, u16, u16); 2] = [(0x7000, 0x0F80, 0x0F40), (0x8040, 0x0040, 0x003F)];
+
+/// Whether a data access at `addr` (a word when `word`; a write when
+/// `write`) falls inside a window of [`WINDOWS`].
+fn in_window(addr: u16, word: bool, write: bool) -> bool {
+    WINDOWS.iter().any(|&(base, len, write_len)| {
+        let off = addr.wrapping_sub(base);
+        let last = if word { off | 1 } else { off };
+        last < if write { write_len } else { len }
+    })
+}
+
+/// A log without the byte and word data accesses inside a window of
+/// [`WINDOWS`] (a word access at an odd address, reported by `OddAddress`
+/// just before, goes through the bus either way): what compiled code must
+/// leave to the bus.
+fn outside_windows(log: &[(u64, Access)]) -> Vec<(u64, Access)> {
+    let mut out = Vec::new();
+    let mut odd = false;
+    for &(at, a) in log {
+        let inside = match a {
+            Access::Read8(addr, _) => in_window(addr, false, false),
+            Access::Write8(addr, _) => in_window(addr, false, true),
+            Access::Read16(addr, _, _) => !odd && in_window(addr, true, false),
+            Access::Write16(addr, _, _) => !odd && in_window(addr, true, true),
+            _ => false,
+        };
+        odd = matches!(a, Access::OddAddress(_, kind) if kind != AccessKind::Fetch);
+        if !inside {
+            out.push((at, a));
+        }
+    }
+    out
+}
+
 /// A FlatBus that logs data accesses (not fetches or internal states, which
 /// compiled code charges without a bus call per fetch) with the state count
 /// each was made at.
@@ -27,10 +84,7 @@ const CODE: u16 = 0x1000;
 struct LogBus {
     inner: FlatBus,
     log: Vec<(u64, Access)>,
-    /// Offer all of memory to compiled code ([`Bus::fast_memory`]): its
-    /// accesses are then not logged, so only states, registers and memory
-    /// are compared.
-    fast: bool,
+    fast: Fast,
 }
 
 impl Bus for LogBus {
@@ -84,11 +138,23 @@ impl Bus for LogBus {
         self.inner.take_code_dirty()
     }
     fn fast_memory(&mut self) -> Option<h8300::jit::FastMemory> {
-        if self.fast {
-            self.inner.fast_memory()
-        } else {
-            None
+        let mut all = match self.fast {
+            Fast::No => return None,
+            Fast::All => return self.inner.fast_memory(),
+            Fast::Windows => self.inner.fast_memory()?,
+        };
+        let whole = all.regions[0];
+        for (region, &(base, len, write_len)) in all.regions.iter_mut().zip(&WINDOWS) {
+            *region = h8300::jit::FastRegion {
+                // SAFETY: `base` is inside the 64 KiB that `whole.mem` points at.
+                mem: unsafe { whole.mem.add(usize::from(base)) },
+                base: u32::from(base),
+                len: u32::from(len),
+                write_len: u32::from(write_len),
+                ..whole
+            };
         }
+        Some(all)
     }
 }
 
@@ -220,7 +286,7 @@ fn differential(
     ccr: u8,
     seed: u64,
     external: bool,
-    fast: bool,
+    fast: Fast,
     steps: &[u8],
     slice: u64,
 ) -> Result<(h8300::jit::JitStats, Option<u32>), TestCaseError> {
@@ -238,7 +304,7 @@ fn differential(
     let mut abus = LogBus {
         inner: flat,
         log: Vec::new(),
-        fast: false,
+        fast: Fast::No,
     };
     a.jump(&mut abus, CODE);
     let (mut b, mut bbus) = (a.clone(), abus.clone());
@@ -269,8 +335,25 @@ fn differential(
         }
         prop_assert_eq!(state(&a), state(&b), "slice {}: registers", i);
         prop_assert_eq!(abus.inner.states, bbus.inner.states, "slice {}: states", i);
-        if !fast {
-            prop_assert_eq!(&abus.log, &bbus.log, "slice {}: data accesses", i);
+        match fast {
+            Fast::No => prop_assert_eq!(&abus.log, &bbus.log, "slice {}: data accesses", i),
+            Fast::Windows => {
+                prop_assert_eq!(
+                    outside_windows(&abus.log),
+                    outside_windows(&bbus.log),
+                    "slice {}: data accesses outside the windows",
+                    i
+                );
+                // Inside them, what went through the bus (instructions run
+                // interpreted) is some of what the interpreter did, in order.
+                let mut rest = abus.log.iter();
+                prop_assert!(
+                    bbus.log.iter().all(|x| rest.any(|y| y == x)),
+                    "slice {}: a data access the interpreter did not make",
+                    i
+                );
+            }
+            Fast::All => {}
         }
         prop_assert!(
             abus.inner.mem[..] == bbus.inner.mem[..],
@@ -305,7 +388,7 @@ proptest! {
         ccr in any::<u8>(),
         seed in any::<u64>(),
         external in any::<bool>(),
-        fast in any::<bool>(),
+        fast in prop::sample::select(vec![Fast::No, Fast::All, Fast::Windows]),
         steps in prop::collection::vec(any::<u8>(), 150..250),
     ) {
         let words = program(&body, kind, r);
@@ -364,7 +447,7 @@ fn the_random_programs_run_compiled() {
                 next() as u8,
                 next(),
                 case % 2 == 1,
-                case % 4 >= 2,
+                [Fast::No, Fast::All, Fast::Windows][case / 2 % 3],
                 &steps,
                 60,
             )
@@ -423,33 +506,37 @@ fn blocks_follow_calls_and_returns() {
     regs[1] = 0x8000;
     regs[2] = 0x0010;
     regs[SP] = 0xFE00;
-    for (what, stats, len) in on_three_buses(&words, regs, 37) {
+    for (what, stats, len) in on_four_buses(&words, regs, 37) {
         // mov.b, add.b, bsr, add.w, rts, jsr, inc, bsr, add.w, rts, rts, dec, bne.
         assert_eq!(len, Some(13), "{what}: {stats:?}");
         assert!(stats.insns_run > 1000, "{what}: {stats:?}");
     }
 }
 
-/// [`differential`] of `words` on-chip, external with fast memory
-/// and on-chip with fast memory, in slices of up to 1000 states (so long
-/// blocks fit): each run's name, the JIT's stats and the length of the
-/// block at `CODE`.
-fn on_three_buses(
+/// [`differential`] of `words` on-chip, external with all of memory fast,
+/// on-chip with all of memory fast and external with the fast windows, in
+/// slices of up to 1000 states (so long blocks fit): each run's name, the
+/// JIT's stats and the length of the block at `CODE`.
+fn on_four_buses(
     words: &[u16],
     regs: [u16; 8],
     mix: usize,
 ) -> Vec<(String, h8300::jit::JitStats, Option<u32>)> {
-    [(false, false), (true, true), (false, true)]
-        .into_iter()
-        .map(|(external, fast)| {
-            let what = format!("external {external}, fast {fast}");
-            let steps: Vec<u8> = (0..240).map(|i| (i * mix % 251) as u8).collect();
-            let (stats, len) =
-                differential(words, regs, 0, mix as u64, external, fast, &steps, 1000)
-                    .unwrap_or_else(|e| panic!("{what}: {e}"));
-            (what, stats, len)
-        })
-        .collect()
+    [
+        (false, Fast::No),
+        (true, Fast::All),
+        (false, Fast::All),
+        (true, Fast::Windows),
+    ]
+    .into_iter()
+    .map(|(external, fast)| {
+        let what = format!("external {external}, fast {fast:?}");
+        let steps: Vec<u8> = (0..240).map(|i| (i * mix % 251) as u8).collect();
+        let (stats, len) = differential(words, regs, 0, mix as u64, external, fast, &steps, 1000)
+            .unwrap_or_else(|e| panic!("{what}: {e}"));
+        (what, stats, len)
+    })
+    .collect()
 }
 
 /// A subroutine that rewrites its return address: the compiled block went
@@ -462,7 +549,7 @@ fn a_return_to_another_address_leaves_the_block() {
     let words = [0x088B, 0x5504, 0x0A0C, 0x40F8, 0x7900, CODE, 0x69F0, 0x5470];
     let mut regs = [0u16; 8];
     regs[SP] = 0xFE00;
-    for (what, stats, len) in on_three_buses(&words, regs, 53) {
+    for (what, stats, len) in on_four_buses(&words, regs, 53) {
         // Compiled through the return (add.b, bsr, mov.w, mov.w, rts, inc,
         // bra), but every pass leaves at the RTS: at most five instructions
         // per block run, never the INC.
