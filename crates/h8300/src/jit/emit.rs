@@ -67,7 +67,9 @@ pub(super) fn compile<B: Bus>(
             b.import_signature(s5),
         ];
         let mut em = Em::new(&mut b, ptr, sigs);
-        em.fast_regions = fast.regions.map(|r| (r.base, r.len, r.write_len));
+        em.fast_regions = fast
+            .regions
+            .map(|r| (r.base, r.len, r.write_len, r.byte_states, r.word_states));
         em.fns = [
             tramp::read8::<B> as *const () as i64,
             tramp::write8::<B> as *const () as i64,
@@ -158,10 +160,11 @@ struct Em<'a, 'b> {
     budget: Variable,
     passes: Variable,
     head: cranelift_codegen::ir::Block,
-    /// The fast regions compiled for (`base`, `len`, `write_len`): an access to an address
-    /// known now goes inline or through the bus without a run-time check
-    /// (a change of the region drops the blocks).
-    fast_regions: [(u32, u32, u32); 2],
+    /// The fast regions compiled for (`base`, `len`, `write_len`, byte and
+    /// word states): constants in the code, since a change of any of them
+    /// drops the blocks (`Jit::refresh_fast`); an access to an address
+    /// known now goes inline or through the bus without a run-time check.
+    fast_regions: [(u32, u32, u32, u32, u32); 2],
     /// The address of the next access, when known now (`@aa:8`, `@aa:16`).
     known: Option<u16>,
     /// Instructions of this pass up to and including the current one.
@@ -228,7 +231,7 @@ impl<'a, 'b> Em<'a, 'b> {
             budget,
             passes,
             head,
-            fast_regions: [(0, 0, 0); 2],
+            fast_regions: [(0, 0, 0, 0, 0); 2],
             known: None,
             count: 0,
         }
@@ -476,8 +479,9 @@ impl<'a, 'b> Em<'a, 'b> {
         let now_p = self.fast_field(self.ptr, None, FM_NOW);
         let now = self.b.ins().load(I64, MemFlagsData::trusted(), now_p, 0);
         let pre = self.b.ins().band_imm_u(meta, 0xFFFF);
-        let cost = self.fast_field(I32, Some(r), if word { FR_WORD } else { FR_BYTE });
-        let add = self.b.ins().iadd(pre, cost);
+        let (.., byte, word_states) = self.fast_regions[r];
+        let cost = if word { word_states } else { byte };
+        let add = self.b.ins().iadd_imm_s(pre, i64::from(cost));
         let add = self.b.ins().uextend(I64, add);
         let now = self.b.ins().iadd(now, add);
         self.b.ins().store(MemFlagsData::trusted(), now, now_p, 0);
@@ -509,7 +513,7 @@ impl<'a, 'b> Em<'a, 'b> {
     /// Whether region `r` (as compiled for) holds an access of the known
     /// address `a`: its offset.
     fn known_in(&self, r: usize, a: u16, word: bool, write: bool) -> Option<u32> {
-        let (base, len, write_len) = self.fast_regions[r];
+        let (base, len, write_len, ..) = self.fast_regions[r];
         let lim = if write { write_len } else { len };
         let off = u32::from(a).wrapping_sub(base);
         let last = if word { off | 1 } else { off };
@@ -560,18 +564,17 @@ impl<'a, 'b> Em<'a, 'b> {
             let off = match known {
                 Some(o) => self.k(i64::from(o)),
                 None => {
-                    let base = self.fast_field(I32, Some(r), FR_BASE);
-                    let lim =
-                        self.fast_field(I32, Some(r), if write { FR_WRITE_LEN } else { FR_LEN });
-                    let off = self.b.ins().isub(addr, base);
+                    let (base, len, write_len, ..) = self.fast_regions[r];
+                    let lim = i64::from(if write { write_len } else { len });
+                    let off = self.b.ins().iadd_imm_s(addr, -i64::from(base));
                     let inside = if word {
                         let last = self.b.ins().bor_imm_u(off, 1);
-                        let inside = self.b.ins().icmp(IntCC::UnsignedLessThan, last, lim);
+                        let inside = self.b.ins().icmp_imm_u(IntCC::UnsignedLessThan, last, lim);
                         let odd = self.b.ins().band_imm_u(addr, 1);
                         let even = self.b.ins().icmp_imm_u(IntCC::Equal, odd, 0);
                         self.b.ins().band(inside, even)
                     } else {
-                        self.b.ins().icmp(IntCC::UnsignedLessThan, off, lim)
+                        self.b.ins().icmp_imm_u(IntCC::UnsignedLessThan, off, lim)
                     };
                     let body = self.b.create_block();
                     let next = if i + 1 == n {
