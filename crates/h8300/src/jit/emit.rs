@@ -67,9 +67,7 @@ pub(super) fn compile<B: Bus>(
             b.import_signature(s5),
         ];
         let mut em = Em::new(&mut b, ptr, sigs);
-        em.fast_regions = fast
-            .regions
-            .map(|r| (r.base, r.len, r.write_len, r.byte_states, r.word_states));
+        em.fast_regions = fast.regions;
         em.fns = [
             tramp::read8::<B> as *const () as i64,
             tramp::write8::<B> as *const () as i64,
@@ -93,28 +91,19 @@ pub(super) fn compile<B: Bus>(
     Some(unsafe { std::mem::transmute::<*const u8, BlockFn>(p) })
 }
 
-/// Field offsets of `FastMemory` and `FastRegion` (`repr(C)`).
+/// Field offsets of `FastMemory` and `FastRegion` (`repr(C)`) that the
+/// code loads at run time (the rest of a region is compiled in).
 const FM_NOW: i32 = 0;
 const FM_WATCH: i32 = 8;
 const FM_REGIONS: i32 = 16;
 const FR_SIZE: i32 = std::mem::size_of::<FastRegion>() as i32;
 const FR_MEM: i32 = 0;
-const FR_BASE: i32 = 8;
-const FR_LEN: i32 = 12;
-const FR_WRITE_LEN: i32 = 16;
-const FR_BYTE: i32 = 20;
-const FR_WORD: i32 = 24;
 const _: () = {
     use std::mem::offset_of;
     assert!(offset_of!(FastMemory, now) == FM_NOW as usize);
     assert!(offset_of!(FastMemory, watch) == FM_WATCH as usize);
     assert!(offset_of!(FastMemory, regions) == FM_REGIONS as usize);
     assert!(offset_of!(FastRegion, mem) == FR_MEM as usize);
-    assert!(offset_of!(FastRegion, base) == FR_BASE as usize);
-    assert!(offset_of!(FastRegion, len) == FR_LEN as usize);
-    assert!(offset_of!(FastRegion, write_len) == FR_WRITE_LEN as usize);
-    assert!(offset_of!(FastRegion, byte_states) == FR_BYTE as usize);
-    assert!(offset_of!(FastRegion, word_states) == FR_WORD as usize);
 };
 
 /// Trampoline indices in `Em::fns`.
@@ -160,11 +149,12 @@ struct Em<'a, 'b> {
     budget: Variable,
     passes: Variable,
     head: cranelift_codegen::ir::Block,
-    /// The fast regions compiled for (`base`, `len`, `write_len`, byte and
-    /// word states): constants in the code, since a change of any of them
-    /// drops the blocks (`Jit::refresh_fast`); an access to an address
-    /// known now goes inline or through the bus without a run-time check.
-    fast_regions: [(u32, u32, u32, u32, u32); 2],
+    /// The fast regions compiled for: their bases, lengths and costs are
+    /// constants in the code, since a change of any of them drops the
+    /// blocks (`Jit::refresh_fast`); an access to an address known now goes
+    /// inline or through the bus without a run-time check. (`mem` is loaded
+    /// at run time: the memory may move with its owner.)
+    fast_regions: [FastRegion; 2],
     /// The address of the next access, when known now (`@aa:8`, `@aa:16`).
     known: Option<u16>,
     /// Instructions of this pass up to and including the current one.
@@ -231,7 +221,7 @@ impl<'a, 'b> Em<'a, 'b> {
             budget,
             passes,
             head,
-            fast_regions: [(0, 0, 0, 0, 0); 2],
+            fast_regions: [FastRegion::NONE; 2],
             known: None,
             count: 0,
         }
@@ -479,8 +469,12 @@ impl<'a, 'b> Em<'a, 'b> {
         let now_p = self.fast_field(self.ptr, None, FM_NOW);
         let now = self.b.ins().load(I64, MemFlagsData::trusted(), now_p, 0);
         let pre = self.b.ins().band_imm_u(meta, 0xFFFF);
-        let (.., byte, word_states) = self.fast_regions[r];
-        let cost = if word { word_states } else { byte };
+        let region = self.fast_regions[r];
+        let cost = if word {
+            region.word_states
+        } else {
+            region.byte_states
+        };
         let add = self.b.ins().iadd_imm_s(pre, i64::from(cost));
         let add = self.b.ins().uextend(I64, add);
         let now = self.b.ins().iadd(now, add);
@@ -513,9 +507,9 @@ impl<'a, 'b> Em<'a, 'b> {
     /// Whether region `r` (as compiled for) holds an access of the known
     /// address `a`: its offset.
     fn known_in(&self, r: usize, a: u16, word: bool, write: bool) -> Option<u32> {
-        let (base, len, write_len, ..) = self.fast_regions[r];
-        let lim = if write { write_len } else { len };
-        let off = u32::from(a).wrapping_sub(base);
+        let region = self.fast_regions[r];
+        let lim = if write { region.write_len } else { region.len };
+        let off = u32::from(a).wrapping_sub(region.base);
         let last = if word { off | 1 } else { off };
         (last < lim && !(word && a & 1 != 0)).then_some(off)
     }
@@ -543,7 +537,7 @@ impl<'a, 'b> Em<'a, 'b> {
                 }
             }
             None => (0..2)
-                .filter(|&r| self.fast_regions[r].1 != 0)
+                .filter(|&r| self.fast_regions[r].len != 0)
                 .map(|r| (r, None))
                 .collect(),
         };
@@ -564,9 +558,9 @@ impl<'a, 'b> Em<'a, 'b> {
             let off = match known {
                 Some(o) => self.k(i64::from(o)),
                 None => {
-                    let (base, len, write_len, ..) = self.fast_regions[r];
-                    let lim = i64::from(if write { write_len } else { len });
-                    let off = self.b.ins().iadd_imm_s(addr, -i64::from(base));
+                    let region = self.fast_regions[r];
+                    let lim = i64::from(if write { region.write_len } else { region.len });
+                    let off = self.b.ins().iadd_imm_s(addr, -i64::from(region.base));
                     let inside = if word {
                         let last = self.b.ins().bor_imm_u(off, 1);
                         let inside = self.b.ins().icmp_imm_u(IntCC::UnsignedLessThan, last, lim);
