@@ -4,9 +4,7 @@
 //! is refused with the flipped byte's line and column. Seeded, CI-fast.
 
 use rcx::image::{firmware_from_bytes, ImageError, SrecProblem};
-use rcx_suite::skip;
-
-const BRICKOS_SREC: &str = "/usr/lib/brickos/brickOS.srec";
+use rcx_suite::{skip, BRICKOS_SREC};
 
 #[test]
 fn flipped_bytes_never_load_as_something_else() {

@@ -7,13 +7,11 @@ use std::path::{Path, PathBuf};
 
 use rcx_scenario::report::{junit, lines, Totals};
 use rcx_scenario::{run_files, FileResult};
-use rcx_suite::skip;
+use rcx_suite::{skip, BRICKOS_SREC};
 
 #[path = "support/rom.rs"]
 #[allow(dead_code)]
 mod rom;
-
-const BRICKOS_SREC: &str = "/usr/lib/brickos/brickOS.srec";
 
 fn scenarios(dir: &str) -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);

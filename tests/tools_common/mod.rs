@@ -18,10 +18,8 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-pub use rcx_suite::{skip, which};
+pub use rcx_suite::{skip, which, BRICKOS_SREC};
 
-/// brickOS as the Debian package installs it.
-pub const BRICKOS_SREC: &str = "/usr/lib/brickos/brickOS.srec";
 /// The ROM's answer to get versions without firmware: ROM 3.1, firmware 0.0.
 pub const ROM_VERSIONS: &str = "00 03 00 01 00 00 00 00";
 

@@ -15,10 +15,9 @@ use std::sync::mpsc;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-use rcx_suite::{skip, which};
+use rcx_suite::{skip, which, BRICKOS_SREC};
 use serde_json::{json, Value};
 
-const BRICKOS_SREC: &str = "/usr/lib/brickos/brickOS.srec";
 const W3C_ELEMENT: &str = "element-6066-11e4-a52e-4f735466cecf";
 
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
