@@ -498,8 +498,6 @@ fn record_writes_a_capture_that_decode_reads() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-use test_support::skip;
-
 #[test]
 fn rom_call_diagnostics_through_the_cli() {
     let rom =
@@ -546,9 +544,9 @@ fn rom_call_diagnostics_through_the_cli() {
 
 #[test]
 fn brickos_firmware_starts_on_the_open_rom() {
-    let srec = "/usr/lib/brickos/brickOS.srec";
-    if !std::path::Path::new(srec).exists() {
-        return skip("brickOS.srec not installed (Debian package brickos)");
+    let srec = test_support::BRICKOS_SREC;
+    if test_support::brickos_srec().is_none() {
+        return;
     }
     let idle = run(&["--for", "1s", "--print-lcd"]);
     let out = run(&[
@@ -720,7 +718,7 @@ fn output_into_a_closed_pipe_ends_quietly() {
 /// writes: the same events, byte for byte.
 #[test]
 fn the_log_says_which_cpu_engine_runs_and_no_jit_changes_no_output() {
-    let fw = "/usr/lib/brickos/brickOS.srec";
+    let fw = test_support::BRICKOS_SREC;
     let args: Vec<&str> = if std::path::Path::new(fw).exists() {
         vec!["--firmware", fw, "--for", "1500ms", "--events", "-"]
     } else {

@@ -127,10 +127,9 @@ fn firmdl3_wake_up_needs_the_echo() {
     let Some(firmdl3) = which("firmdl3") else {
         return skip("firmdl3 not installed");
     };
-    let image = Path::new("/usr/lib/brickos/brickOS.srec");
-    if !image.exists() {
-        return skip("brickOS.srec not installed");
-    }
+    let Some(image) = test_support::brickos_srec() else {
+        return;
+    };
     // Echo on: the wake-up passes, the 4800 alive gets no answer (the brick is at
     // 2400: framing errors), the 2400 alive is answered, delete firmware is not.
     let dir = tmpdir();
